@@ -1,0 +1,1 @@
+"""rollerrig software, sensor and actuator blocks of the HIL loop (pure numpy/scipy, no Exudyn)."""
