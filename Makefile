@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test lint bench clean
+.PHONY: test lint bench clean browser
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -12,7 +12,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -e ".[test,dev]"
 	touch $(STAMP)
 
-test: $(STAMP)
+# Debian chromium for the browser tests (Playwright drives it; no browser download). Installed
+# when missing and apt-get is usable (root); otherwise the browser tests skip outside CI.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
+	  && (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) \
+	  || echo "chromium not installed: browser tests will skip (outside CI)"; }
+
+test: $(STAMP) browser
 	$(BIN)/python -m pytest -m "not long" $(PYTEST_ARGS)
 
 lint: $(STAMP)

@@ -1,0 +1,171 @@
+"""Torque estimator: wheel speed, wheel acceleration and bogie-motor torque from rig sensors.
+
+Paper section 3.4: the rig measures only the roller speed ``w_rm`` and the tangential reaction
+``T_mis`` in the roller support. With high adhesion and a roller rolling radius equal to the
+wheel radius,
+
+    w_hat = -w_rm,                dw_hat/dt = -dw_rm/dt        (roller turns the other way)
+    T_hat = T_mis,                C~ = T_hat r + J_B dw_hat/dt
+
+with ``r`` the wheel radius and ``J_B`` the inertia of the axle/roller system about the wheel
+axis. Everything is returned at **full scale**: the measured force comes from the scaled rig and
+is converted with ``Scaling.force`` (``phi_L**4``); speeds and accelerations are not scaled
+(Iwnicki, ``phi_t = 1``).
+
+``dw_hat/dt`` comes from a filtered differentiator, Tustin-discretised at ``dt`` (without
+prewarping, so the low-frequency gain stays that of an exact derivative):
+
+- order 1: ``D(s) = s / (1 + s / w_c)``;
+- order 2 (default): ``D(s) = s w_c**2 / (s**2 + 2 zeta w_c s + w_c**2)``,
+
+``w_c = 2 pi derivative_bandwidth_hz``. Default ``w_c = 2 pi 250 Hz``, ``zeta = 1/sqrt(2)``: the
+gain is within 1 +- 0.01 up to 32 Hz; the lag behind the exact derivative is
+``atan2(2 zeta x, 1 - x**2)``, ``x = f / 250 Hz``, i.e. 3.2 deg at 10 Hz, 6.5 deg at 20 Hz and
+10.4 deg at 32 Hz (the imbalance range, paper 3.1.3), and the noise gain falls with
+-20 dB/decade (relative to the exact derivative -40 dB/decade) above 250 Hz. The derivative's
+phase at the imbalance frequencies only changes the disturbance that the multi-state filter
+then removes; the true torque (< 10 Hz) sees less than 3.3 deg.
+
+Sign conventions: ``T_mis`` is positive when the wheel drives the roller (traction), so that a
+positive motor torque ``C`` accelerates the wheel forward (``w_hat > 0``, ``w_rm < 0``).
+
+Which inertia is ``J_B``: the paper says "the total inertia of the axle/roller system". If
+``T_mis`` is the contact force carried by the roller support, the wheel alone obeys
+``J_w dw/dt = C - T r`` and the inertia that belongs here is the wheelset's (plus what turns
+with it); the caller passes ``J_B`` explicitly so that the choice is made where the sensor is
+defined.
+
+Example::
+
+    >>> est = TorqueEstimator(EstimatorConfig(), dt=1e-3, wheel_radius_full=0.46,
+    ...                       inertia_full=112.0, scaling=Scaling(5.0))
+    >>> out = est.step(w_rm=-150.0, t_mis_scaled=40.0)
+    >>> out.w_hat, out.tangential_force_full        # 150 rad/s, 40 N * 5**4
+    (150.0, 25000.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+from scipy import signal
+
+from rig_model.config import StrictModel
+from rig_model.scaling import Scaling
+
+
+class EstimatorConfig(StrictModel):
+    """Torque estimator settings (paper 3.4)."""
+
+    derivative_order: Literal[1, 2] = Field(
+        2, description="order of the filtered differentiator for dw_hat/dt"
+    )
+    derivative_bandwidth_hz: float = Field(
+        250.0, gt=0.0, description="differentiator bandwidth w_c / (2 pi) [Hz]"
+    )
+    derivative_damping: float = Field(
+        1.0 / math.sqrt(2.0), gt=0.0, le=2.0, description="damping ratio (order 2 only) [-]"
+    )
+
+
+@dataclass(frozen=True)
+class EstimatorOutput:
+    """One tick of the estimator, full scale."""
+
+    w_hat: float
+    """Estimated wheel angular speed [rad/s] (= -w_rm)."""
+    dw_hat: float
+    """Estimated wheel angular acceleration [rad/s^2] (filtered derivative of w_hat)."""
+    torque_estimate_full: float
+    """``C~ = T_hat r + J_B dw_hat`` [N m], full scale."""
+    tangential_force_full: float
+    """``T_hat = T_mis * Scaling.force`` [N], full scale."""
+
+
+def differentiator_coefficients(config: EstimatorConfig, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Digital (Tustin) filtered differentiator ``(b, a)``, padded to length 3, ``a[0] = 1``."""
+    wc = 2.0 * math.pi * config.derivative_bandwidth_hz
+    if config.derivative_order == 1:
+        num, den = [1.0, 0.0], [1.0 / wc, 1.0]
+    else:
+        zeta = config.derivative_damping
+        num, den = [wc * wc, 0.0], [1.0, 2.0 * zeta * wc, wc * wc]
+    b, a = signal.bilinear(num, den, fs=1.0 / dt)
+    b = np.pad(b / a[0], (0, 3 - len(b)))
+    a = np.pad(a / a[0], (0, 3 - len(a)))
+    return b, a
+
+
+class TorqueEstimator:
+    """``w_hat = -w_rm``, ``dw_hat`` filtered, ``C~ = T_hat r + J_B dw_hat`` (paper 3.4).
+
+    Inputs of :meth:`step`: the roller speed ``w_rm`` [rad/s] (not scaled) and the measured
+    tangential support force of the **scaled** rig ``t_mis_scaled`` [N]; outputs full scale.
+    """
+
+    def __init__(
+        self,
+        config: EstimatorConfig,
+        dt: float,
+        wheel_radius_full: float,
+        inertia_full: float,
+        scaling: Scaling,
+    ) -> None:
+        for name, value in (
+            ("dt", dt),
+            ("wheel_radius_full", wheel_radius_full),
+            ("inertia_full", inertia_full),
+        ):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"TorqueEstimator: {name} must be a positive number, got {value!r}")
+        nyquist = 0.5 / dt
+        if config.derivative_bandwidth_hz >= nyquist:
+            raise ValueError(
+                f"TorqueEstimator: derivative_bandwidth_hz = {config.derivative_bandwidth_hz} must "
+                f"be below the Nyquist frequency 1 / (2 dt) = {nyquist:g} Hz"
+            )
+        self.config = config
+        self.dt = dt
+        self.wheel_radius_full = wheel_radius_full
+        self.inertia_full = inertia_full
+        self.scaling = scaling
+        b, a = differentiator_coefficients(config, dt)
+        self._b = tuple(float(v) for v in b)
+        self._a = tuple(float(v) for v in a)
+        self._zi_unit = tuple(float(v) for v in signal.lfilter_zi(b, a))
+        self._z = [0.0, 0.0]
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the derivative state; the next step starts at rest (dw_hat = 0)."""
+        self._z = [0.0, 0.0]
+        self._started = False
+
+    def _derivative(self, w: float) -> float:
+        """One DF2T step of the differentiator; the first step starts in steady state at ``w``."""
+        b0, b1, b2 = self._b
+        _, a1, a2 = self._a
+        z = self._z
+        if not self._started:
+            z[0], z[1] = (v * w for v in self._zi_unit)
+            self._started = True
+        y = b0 * w + z[0]
+        z[0] = b1 * w - a1 * y + z[1]
+        z[1] = b2 * w - a2 * y
+        return y
+
+    def step(self, w_rm: float, t_mis_scaled: float) -> EstimatorOutput:
+        """One tick from the roller speed [rad/s] and the scaled tangential force [N]."""
+        if not (math.isfinite(w_rm) and math.isfinite(t_mis_scaled)):
+            raise ValueError(
+                f"TorqueEstimator.step: non-finite input w_rm={w_rm!r}, t_mis_scaled={t_mis_scaled!r}"
+            )
+        w_hat = -w_rm
+        dw_hat = self._derivative(w_hat)
+        t_hat_full = t_mis_scaled * self.scaling.force
+        torque_full = t_hat_full * self.wheel_radius_full + self.inertia_full * dw_hat
+        return EstimatorOutput(w_hat, dw_hat, torque_full, t_hat_full)

@@ -1,0 +1,115 @@
+"""Seeded band-limited measurement noise on the rig sensors ``w_rm`` and ``T_mis``.
+
+The paper's estimated torque contains a high-frequency noise term ``N(t)`` (section 3.4,
+``C~ = C_s + C_D + N``); this block produces it at the source, on the two measured signals
+(DESIGN.md, rig_model.disturbances: "measurement noise on the sensors"). Each channel is
+zero-mean white Gaussian noise through a digital Butterworth low-pass (``scipy.signal.butter``,
+order ``order``, cutoff ``cutoff_hz``, at the sample time ``dt``), scaled so that its
+stationary rms equals the configured value (exact, from the discrete Lyapunov equation of the
+filter). The filter is run in before the first sample, so the rms holds from the start. The
+same seed gives the same sequence (also after :meth:`MeasurementNoise.reset`); the two
+channels are independent.
+
+Defaults are design values (no published MDM sensor data): speed noise 0.002 rad/s rms,
+scaled force noise 0.2 N rms (about 0.5 % of the scaled tangential force at 12 kN m full
+scale), both band-limited to 50 Hz, and the block is off unless a scenario enables it.
+
+Example::
+
+    noise = MeasurementNoise(NoiseConfig(enabled=True), dt=1e-3, seed=1)
+    sample = noise.step()
+    w_rm_measured = w_rm + sample.w_rm           # rad/s
+    t_mis_measured = t_mis + sample.t_mis        # N, scaled rig
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field
+from scipy import linalg, signal
+
+from rig_model.config import StrictModel
+
+
+class NoiseConfig(StrictModel):
+    """Measurement noise settings; rms values refer to the band-limited output."""
+
+    enabled: bool = Field(False, description="False: both channels are exactly zero")
+    w_rm_rms: float = Field(0.002, ge=0.0, description="roller speed noise rms [rad/s]")
+    t_mis_rms: float = Field(0.2, ge=0.0, description="tangential force noise rms, scaled rig [N]")
+    cutoff_hz: float = Field(50.0, gt=0.0, description="Butterworth low-pass cutoff [Hz]")
+    order: int = Field(2, ge=1, le=8, description="Butterworth order")
+
+
+@dataclass(frozen=True)
+class NoiseSample:
+    """Noise to add to one tick's measurements."""
+
+    w_rm: float
+    """Roller speed noise [rad/s]."""
+    t_mis: float
+    """Tangential support force noise, scaled rig [N]."""
+
+
+class MeasurementNoise:
+    """Two independent channels of seeded, low-pass filtered Gaussian noise.
+
+    Samples are generated in blocks of ``BLOCK`` ticks with ``scipy.signal.sosfilt`` (the filter
+    state carried from block to block), so a tick costs a buffer read.
+    """
+
+    BLOCK = 1024
+    """Samples generated per refill."""
+
+    def __init__(self, config: NoiseConfig, dt: float, seed: int) -> None:
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"MeasurementNoise: dt must be a positive number of seconds, got {dt!r}")
+        if config.cutoff_hz >= 0.5 / dt:
+            raise ValueError(
+                f"MeasurementNoise: cutoff_hz = {config.cutoff_hz} must be below the Nyquist "
+                f"frequency 1 / (2 dt) = {0.5 / dt:g} Hz"
+            )
+        self.config = config
+        self.dt = dt
+        self.seed = seed
+        z, p, k = signal.butter(config.order, config.cutoff_hz, fs=1.0 / dt, output="zpk")
+        self._sos = signal.zpk2sos(z, p, k)
+        # variance of the filter output for unit white input: C P C^T + D^2, P = A P A^T + B B^T
+        a, b, c, d = signal.zpk2ss(z, p, k)
+        p_state = linalg.solve_discrete_lyapunov(a, b @ b.T)
+        unit_var = float((c @ p_state @ c.T)[0, 0] + d[0, 0] ** 2)
+        self._gain = np.array([[config.w_rm_rms], [config.t_mis_rms]]) / math.sqrt(unit_var)
+        # burn-in long enough for the zero initial state to decay to 1e-12 (stationary start)
+        self._n_burn = math.ceil(math.log(1e-12) / math.log(float(np.max(np.abs(p)))))
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the sequence from ``seed``; the filter state starts stationary (burn-in)."""
+        self._rng = np.random.default_rng(self.seed)
+        self._zi = np.zeros((2, self._sos.shape[0], 2))  # (channel, section, state)
+        self._filtered(self._n_burn)
+        self._buffer = np.empty((2, 0))
+        self._next = 0
+
+    def _filtered(self, n: int) -> NDArray[np.float64]:
+        """``n`` new samples per channel of unit-white noise through the low-pass, shape (2, n)."""
+        e = self._rng.standard_normal((2, n))
+        out = np.empty_like(e)
+        for ch in range(2):
+            out[ch], self._zi[ch] = signal.sosfilt(self._sos, e[ch], zi=self._zi[ch])
+        return out
+
+    def step(self) -> NoiseSample:
+        """Noise to add to this tick's ``w_rm`` [rad/s] and ``T_mis`` [N, scaled]."""
+        if not self.config.enabled:
+            return NoiseSample(0.0, 0.0)
+        if self._next >= self._buffer.shape[1]:
+            self._buffer = self._gain * self._filtered(self.BLOCK)
+            self._next = 0
+        i = self._next
+        self._next += 1
+        return NoiseSample(float(self._buffer[0, i]), float(self._buffer[1, i]))

@@ -1,0 +1,78 @@
+"""Seeded band-limited measurement noise on w_rm and T_mis."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+from scipy import signal
+
+from hil_blocks.noise import MeasurementNoise, NoiseConfig
+
+DT = 1e-3
+CONFIG = NoiseConfig(enabled=True, w_rm_rms=0.01, t_mis_rms=2.0, cutoff_hz=40.0, order=2)
+
+
+def draw(noise: MeasurementNoise, n: int) -> np.ndarray:
+    """(n, 2) samples: columns w_rm, t_mis."""
+    return np.array([(s.w_rm, s.t_mis) for s in (noise.step() for _ in range(n))])
+
+
+@pytest.fixture(scope="module")
+def long_sample() -> np.ndarray:
+    return draw(MeasurementNoise(CONFIG, DT, seed=7), 120_000)
+
+
+def test_same_seed_same_signal_and_reset_repeats():
+    a = draw(MeasurementNoise(CONFIG, DT, seed=11), 3000)
+    noise = MeasurementNoise(CONFIG, DT, seed=11)
+    b = draw(noise, 3000)
+    np.testing.assert_array_equal(a, b)
+    noise.reset()
+    np.testing.assert_array_equal(draw(noise, 3000), a)
+
+
+def test_other_seed_other_signal():
+    a = draw(MeasurementNoise(CONFIG, DT, seed=1), 2000)
+    b = draw(MeasurementNoise(CONFIG, DT, seed=2), 2000)
+    assert np.corrcoef(a[:, 0], b[:, 0])[0, 1] < 0.1
+    assert not np.allclose(a, b)
+
+
+def test_rms_as_configured_from_the_first_sample(long_sample):
+    rms = np.sqrt(np.mean(long_sample**2, axis=0))
+    np.testing.assert_allclose(rms, [CONFIG.w_rm_rms, CONFIG.t_mis_rms], rtol=0.03)
+    assert np.all(np.abs(long_sample.mean(axis=0)) <= 0.05 * rms)  # zero mean, ~6 sigma
+    # stationary start: the first samples already have the stationary spread (over 400 restarts)
+    starts = np.array([draw(MeasurementNoise(CONFIG, DT, seed=s), 1)[0] for s in range(400)])
+    np.testing.assert_allclose(np.std(starts, axis=0), [0.01, 2.0], rtol=0.15)
+    # the channels are independent
+    assert abs(np.corrcoef(long_sample.T)[0, 1]) < 0.03
+
+
+def test_spectrum_is_the_butterworth_low_pass(long_sample):
+    """Welch PSD = rms^2 |H|^2 / (integral of |H|^2): flat below the cutoff, rolled off above."""
+    fs = 1.0 / DT
+    b, a = signal.butter(CONFIG.order, CONFIG.cutoff_hz, fs=fs)
+    f, psd = signal.welch(long_sample[:, 1], fs=fs, nperseg=1024)
+    _, h = signal.freqz(b, a, worN=f, fs=fs)
+    theory = np.abs(h) ** 2 * CONFIG.t_mis_rms**2 / np.trapezoid(np.abs(h) ** 2, f)
+    for f_probe in (5.0, 20.0, 40.0, 80.0, 160.0):
+        band = np.abs(f - f_probe) <= 5.0
+        measured = psd[band].mean() / theory[band].mean()
+        assert 0.8 <= measured <= 1.25, (f_probe, measured)
+    # above twice the cutoff the power is small (2nd order: < 6 % of the variance)
+    high = f >= 2 * CONFIG.cutoff_hz
+    assert np.trapezoid(psd[high], f[high]) < 0.06 * CONFIG.t_mis_rms**2
+
+
+def test_zero_when_disabled():
+    noise = MeasurementNoise(CONFIG.model_copy(update={"enabled": False}), DT, seed=3)
+    assert not np.any(draw(noise, 500))
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="Nyquist"):
+        MeasurementNoise(NoiseConfig(cutoff_hz=600.0), DT, seed=0)
+    with pytest.raises(ValidationError):
+        NoiseConfig(w_rm_rms=-1.0)
