@@ -44,9 +44,10 @@ def test_default_rig_roller_radius_is_scaled_wheel_radius() -> None:
     r = load_rig("rigs/mdm_1to5.toml")
     assert r.scale.phi_L == 5.0
     assert r.roller.radius == pytest.approx(v.wheelset.nominal_wheel_radius / r.scale.phi_L)
-    assert r.roller.band_half_spacing == pytest.approx(
-        v.geometry.half_tape_circle_spacing / r.scale.phi_L
-    )
+    # rail-head centre as on track: gauge face (1.435/2 m) + the head's gauge-point offset 40.35 mm
+    head_centre_full = 1.435 / 2 + 0.04035
+    assert r.roller.band_half_spacing == pytest.approx(head_centre_full / r.scale.phi_L, abs=2e-6)
+    assert r.roller.band_half_spacing > v.geometry.half_tape_circle_spacing / r.scale.phi_L
 
 
 def test_scaling_factors_are_iwnicki_powers() -> None:
