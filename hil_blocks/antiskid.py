@@ -1,0 +1,121 @@
+"""Anti-skid device (ASD): adhesion-state logic and torque modulation (paper section 3.1.4, Fig. 7).
+
+Full scale, one wheelset, traction only.
+
+Logic term (paper: speed criterion OR accelerometer criterion)::
+
+    e_v = w r - x'          (wheel peripheral speed minus train speed)     [m/s]
+    e_a = w' r - x''        (wheel peripheral acceleration minus train's)  [m/s^2]
+    state 0 -> 1  if  e_v > speed_threshold  or  e_a > acceleration_threshold
+    state 1 -> 0  if  e_v < speed_release    and e_a < acceleration_release   (hysteresis)
+
+Modulation term: a torque limit ``L`` that the applied torque never exceeds,
+``C_s = min(C, L)``. While sliding (state 1), ``L`` starts from the applied torque and falls
+at ``rate_down``; in adhesion (state 0) it rises at ``rate_up`` (slower), up to
+``torque_max``, so the demand is restored gradually after re-adhesion. In braking (demand
+``C <= 0``) the device does nothing: ``C_s = C`` (the logic state is still reported).
+
+Discrete-block order: the adhesion state uses the current inputs (direct feedthrough), the
+applied torque uses the limit of the current state, then the limit is updated -- a detected
+slide reduces the torque from the next tick on (one-tick delay).
+
+Example::
+
+    >>> asd = AntiSkid(AntiSkidConfig(), wheel_radius=0.46, dt=1e-3)
+    >>> asd.step(3000.0, 151.0, 0.0, 69.0, 0.0).torque_full   # r w - x' = 0.46 m/s: adhesion
+    3000.0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Annotated
+
+from pydantic import Field, model_validator
+
+from rig_model.config import StrictModel
+
+
+class AntiSkidConfig(StrictModel):
+    """ASD thresholds [m/s], [m/s^2] and modulation rates [N m/s], full scale.
+
+    Defaults (design values): slide above 0.7 m/s slip speed (about 1 % of 69 m/s) or
+    2 m/s^2 excess peripheral acceleration (about 490 N m excess torque on the 112 kg m^2
+    wheelset); release below half of each; torque falls at
+    10 kN m/s and recovers at 2 kN m/s; ``torque_max`` 20 kN m (paper 3.2).
+    """
+
+    speed_threshold: Annotated[float, Field(gt=0.0)] = 0.7
+    speed_release: Annotated[float, Field(ge=0.0)] = 0.35
+    acceleration_threshold: Annotated[float, Field(gt=0.0)] = 2.0
+    acceleration_release: Annotated[float, Field(ge=0.0)] = 1.0
+    rate_down: Annotated[float, Field(gt=0.0)] = 10000.0
+    rate_up: Annotated[float, Field(gt=0.0)] = 2000.0
+    torque_max: Annotated[float, Field(gt=0.0)] = 20000.0
+
+    @model_validator(mode="after")
+    def _release_below_threshold(self) -> AntiSkidConfig:
+        if self.speed_release > self.speed_threshold:
+            raise ValueError("speed_release must not exceed speed_threshold")
+        if self.acceleration_release > self.acceleration_threshold:
+            raise ValueError("acceleration_release must not exceed acceleration_threshold")
+        return self
+
+
+@dataclass(frozen=True, slots=True)
+class AntiSkidOutput:
+    torque_full: float  # C_s, modulated motor torque [N m], full scale
+    sliding: int  # adhesion state: 1 = sliding, 0 = adhesion
+    speed_error: float  # e_v [m/s]
+    acceleration_error: float  # e_a [m/s^2]
+    torque_limit_full: float  # current limit L [N m] (inf = no limitation)
+
+
+class AntiSkid:
+    """Speed/acceleration OR logic with hysteresis and a rate-limited torque limit."""
+
+    def __init__(self, config: AntiSkidConfig, wheel_radius: float, dt: float) -> None:
+        if not dt > 0.0:
+            raise ValueError(f"AntiSkid: dt must be > 0, got {dt!r}")
+        if not wheel_radius > 0.0:
+            raise ValueError(f"AntiSkid: wheel_radius must be > 0, got {wheel_radius!r}")
+        self.config = config
+        self.radius = wheel_radius
+        self.dt = dt
+        self.reset()
+
+    def reset(self) -> None:
+        self._sliding = 0
+        self._limit = math.inf
+
+    def step(
+        self,
+        demand_full: float,
+        omega: float,
+        omega_dot: float,
+        velocity: float,
+        acceleration: float,
+    ) -> AntiSkidOutput:
+        """Modulated torque from the demand ``C`` [N m] and the virtual wheelset/train motion.
+
+        ``omega``, ``omega_dot``: reference wheel speed [rad/s] and acceleration [rad/s^2]
+        (wheelset block); ``velocity``, ``acceleration``: train x' [m/s], x'' [m/s^2].
+        """
+        c = self.config
+        e_v = omega * self.radius - velocity
+        e_a = omega_dot * self.radius - acceleration
+        if self._sliding:
+            sliding = 0 if (e_v < c.speed_release and e_a < c.acceleration_release) else 1
+        else:
+            sliding = 1 if (e_v > c.speed_threshold or e_a > c.acceleration_threshold) else 0
+        self._sliding = sliding
+        limit = self._limit
+        if demand_full <= 0.0:
+            return AntiSkidOutput(demand_full, sliding, e_v, e_a, limit)
+        applied = min(demand_full, limit)
+        if sliding:
+            self._limit = max(0.0, applied - c.rate_down * self.dt)
+        elif limit < c.torque_max:
+            self._limit = min(c.torque_max, limit + c.rate_up * self.dt)
+        return AntiSkidOutput(applied, sliding, e_v, e_a, limit)

@@ -1,0 +1,211 @@
+"""Virtual train: 2D longitudinal dynamics and axle-load distribution (paper section 3.2, Fig. 8).
+
+Full scale. Seven longitudinal coordinates ``q = [x_c, x_b1, x_b2, x_w1, x_w2, x_w3, x_w4]``
+(carbody, front/rear bogie, wheelsets 1-2 under the front bogie, 3-4 under the rear one;
+wheelset 1 leads, travel in +x). Primary suspension: per wheelset two axleboxes in parallel
+(``2 kx``, ``2 cx``); secondary: per bogie two sides (``2 kx``, ``2 cx``)::
+
+    M q'' + C q' + K q = B T,     T = [T_1 .. T_4] tangential (traction) forces at the rails
+
+The linear system is discretised exactly at construction (zero-order hold on ``T``, matrix
+exponential of the augmented matrix): stable for any ``dt`` although the wheelset-bogie modes
+are stiff (186 and 287 rad/s, 30 and 46 Hz, at Manchester values; the secondary modes are at
+7-8 rad/s). Zero-order hold means ``T`` is held constant over one sample.
+
+Axle loads (quasi-static pitch equilibrium, d'Alembert inertia forces at the CG heights, no
+pitch/bounce dynamics, wheelset spin inertia neglected in the pitch balance):
+
+* carbody on its two secondary suspensions (height ``h_s``, bogie centres ``+-L/2``)::
+
+      Z_1 + Z_2 = m_c g,   Z_1 - Z_2 = -2 (h_c - h_s) m_c x_c'' / L
+
+* bogie ``j`` with its two wheelsets (half wheelbase ``a``), ``S_j`` the secondary longitudinal
+  force it exerts on the carbody::
+
+      N_f + N_r = Z_j + (m_b + 2 m_w) g
+      N_f - N_r = -(h_s S_j + h_b m_b x_bj'' + h_w m_w (x_wf'' + x_wr'')) / a
+
+Summed over the vehicle this gives ``sum N_i = m_total g`` and
+``sum x_i N_i = -sum_k m_k h_k x_k''`` (the pitch moment of the inertia forces at the CG
+heights, which the tractive forces at rail level produce). Under traction the front axles of
+each bogie and the front bogie unload.
+
+Discrete-block order: ``step(T)`` returns the outputs at the current state with the input ``T``
+(the wheelset accelerations, hence the axle loads, have direct feedthrough from ``T``), then
+advances the state by one sample. Positions and velocities returned are those *before* the
+update: the state reacts to ``T`` one tick later.
+
+Example::
+
+    >>> from rig_model.config import load_vehicle
+    >>> train = VirtualTrain(VirtualTrainConfig(), load_vehicle("vehicles/manchester_wagon.toml"), 1e-3)
+    >>> out = train.step(np.zeros(4))
+    >>> round(out.velocity, 2), round(sum(out.axle_loads) / 9.81)
+    (69.0, 44482)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+from scipy.linalg import expm
+
+from rig_model.config import StrictModel, VehicleConfig
+
+N_WHEELSETS = 4
+_CARBODY, _BOGIE1, _BOGIE2 = 0, 1, 2
+_WHEELSETS = (3, 4, 5, 6)
+_BOGIE_OF_WHEELSET = (_BOGIE1, _BOGIE1, _BOGIE2, _BOGIE2)
+
+
+class VirtualTrainConfig(StrictModel):
+    """Initial condition and gravity of the virtual train (full scale, SI).
+
+    ``initial_velocity``: common initial speed of all bodies [m/s]; default
+    ``150 rad/s * 0.46 m = 69 m/s`` (the paper's ``w_init = 150 rad/s``).
+    """
+
+    initial_velocity: Annotated[float, Field(ge=0.0)] = 69.0
+    gravity: Annotated[float, Field(gt=0.0)] = 9.81
+
+
+@dataclass(frozen=True, slots=True)
+class VirtualTrainOutput:
+    position: float  # carbody x [m]
+    velocity: float  # carbody x' [m/s]
+    acceleration: float  # carbody x'' [m/s^2]
+    axle_loads: tuple[float, float, float, float]  # N_1..N_4 [N], full scale
+    wheelset_velocities: tuple[float, float, float, float]  # x_wi' [m/s]
+    wheelset_accelerations: tuple[float, float, float, float]  # x_wi'' [m/s^2]
+
+
+class VirtualTrain:
+    """2D longitudinal train (carbody, 2 bogies, 4 wheelsets) driven by 4 tangential forces."""
+
+    def __init__(self, config: VirtualTrainConfig, vehicle: VehicleConfig, dt: float) -> None:
+        if not dt > 0.0:
+            raise ValueError(f"VirtualTrain: dt must be > 0, got {dt!r}")
+        self.config = config
+        self.vehicle = vehicle
+        self.dt = dt
+        m_c, m_b, m_w = vehicle.carbody.mass, vehicle.bogie.mass, vehicle.wheelset.mass
+        self.masses = np.array([m_c, m_b, m_b, m_w, m_w, m_w, m_w])
+        self.total_mass = float(self.masses.sum())
+        k_p = 2.0 * vehicle.primary_suspension.kx
+        c_p = 2.0 * vehicle.primary_suspension.cx
+        k_s = 2.0 * vehicle.secondary_suspension.kx
+        c_s = 2.0 * vehicle.secondary_suspension.cx
+        links = [(_BOGIE1, _CARBODY, k_s, c_s), (_BOGIE2, _CARBODY, k_s, c_s)]
+        links += [(w, b, k_p, c_p) for w, b in zip(_WHEELSETS, _BOGIE_OF_WHEELSET, strict=True)]
+        n = len(self.masses)
+        K = np.zeros((n, n))
+        C = np.zeros((n, n))
+        for i, j, k, c in links:
+            for mat, val in ((K, k), (C, c)):
+                mat[i, i] += val
+                mat[j, j] += val
+                mat[i, j] -= val
+                mat[j, i] -= val
+        B = np.zeros((n, N_WHEELSETS))
+        for col, row in enumerate(_WHEELSETS):
+            B[row, col] = 1.0
+        m_inv = np.diag(1.0 / self.masses)
+        # continuous state z = [q, q'], z' = A z + Bz T; accelerations q'' = A_acc z + B_acc T
+        A_acc = np.hstack([-m_inv @ K, -m_inv @ C])
+        B_acc = m_inv @ B
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [A_acc]])
+        Bz = np.vstack([np.zeros((n, N_WHEELSETS)), B_acc])
+        aug = np.zeros((2 * n + N_WHEELSETS, 2 * n + N_WHEELSETS))
+        aug[: 2 * n, : 2 * n] = A * dt
+        aug[: 2 * n, 2 * n :] = Bz * dt
+        phi = expm(aug)
+        self._Ad = phi[: 2 * n, : 2 * n]
+        self._Bd = phi[: 2 * n, 2 * n :]
+        self._A_acc = A_acc
+        self._B_acc = B_acc
+        # secondary longitudinal force on the carbody from bogie j: S_j = k_s dx + c_s dv
+        S_rows = np.zeros((2, 2 * n))
+        for row, b in enumerate((_BOGIE1, _BOGIE2)):
+            S_rows[row, [b, _CARBODY, n + b, n + _CARBODY]] = [k_s, -k_s, c_s, -c_s]
+        # axle loads N = N_static + G_acc q'' + G_S S (linear): build G from the docstring formulas
+        geo = vehicle.geometry
+        h_c, h_b = vehicle.carbody.cg_height, vehicle.bogie.cg_height
+        h_w, h_s = vehicle.wheelset.cg_height, geo.secondary_attachment_height
+        L, a = geo.bogie_centre_distance, 0.5 * geo.bogie_wheelbase
+        g = config.gravity
+        G_acc = np.zeros((N_WHEELSETS, n))
+        G_S = np.zeros((N_WHEELSETS, 2))
+        n_static = np.full(N_WHEELSETS, 0.25 * self.total_mass * g)
+        for j, b in enumerate((_BOGIE1, _BOGIE2)):
+            z_sign = 1.0 if j == 0 else -1.0  # Z_1 = m_c g/2 - ..., Z_2 = m_c g/2 + ...
+            front, rear = 2 * j, 2 * j + 1
+            for ws, sign in ((front, 1.0), (rear, -1.0)):
+                # half of Z_j (shared by both axles of the bogie)
+                G_acc[ws, _CARBODY] += -z_sign * 0.5 * (h_c - h_s) * m_c / L
+                # +- half of (N_f - N_r)
+                G_S[ws, j] += -sign * 0.5 * h_s / a
+                G_acc[ws, b] += -sign * 0.5 * h_b * m_b / a
+                G_acc[ws, _WHEELSETS[front]] += -sign * 0.5 * h_w * m_w / a
+                G_acc[ws, _WHEELSETS[rear]] += -sign * 0.5 * h_w * m_w / a
+        # outputs y = Cy z + Dy T (+ offsets), rows: x_c, x_c', x_c'', N_1..4, x_w', x_w''
+        ws_idx = list(_WHEELSETS)
+        self._Cy = np.vstack(
+            [
+                np.eye(2 * n)[[_CARBODY, n + _CARBODY]],
+                A_acc[[_CARBODY]],
+                G_acc @ A_acc + G_S @ S_rows,
+                np.eye(2 * n)[[n + i for i in ws_idx]],
+                A_acc[ws_idx],
+            ]
+        )
+        self._Dy = np.vstack(
+            [np.zeros((2, N_WHEELSETS)), B_acc[[_CARBODY]], G_acc @ B_acc]
+            + [np.zeros((N_WHEELSETS, N_WHEELSETS)), B_acc[ws_idx]]
+        )
+        y0 = np.zeros(self._Cy.shape[0])
+        y0[3:7] = n_static
+        # one matrix for the whole tick, with a constant 1 appended to the input:
+        # [y; z_next] = [[Cy, Dy, y0], [Ad, Bd, 0]] @ [z; T; 1]
+        n_out = self._Cy.shape[0]
+        self._tick_matrix = np.block(
+            [[self._Cy, self._Dy, y0[:, None]], [self._Ad, self._Bd, np.zeros((2 * n, 1))]]
+        )
+        self._n = n
+        self._n_out = n_out
+        self._zf = np.zeros(2 * n + N_WHEELSETS + 1)
+        self._buf = np.zeros(n_out + 2 * n)
+        self.reset()
+
+    def reset(self) -> None:
+        """All bodies at their nominal positions, common speed ``initial_velocity``."""
+        self._zf[:] = 0.0
+        self._zf[self._n : 2 * self._n] = self.config.initial_velocity
+        self._zf[-1] = 1.0
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of ``[q, q']`` (positions from the initial nominal ones [m], velocities [m/s])."""
+        return self._zf[: 2 * self._n].copy()
+
+    def step(self, tangential_forces_full: Sequence[float] | np.ndarray) -> VirtualTrainOutput:
+        """Outputs at the current state with forces ``T_1..T_4`` [N], then advance by ``dt``."""
+        forces = tangential_forces_full
+        if len(forces) != N_WHEELSETS:
+            raise ValueError(f"VirtualTrain.step: expected 4 tangential forces, got {len(forces)}")
+        n2 = 2 * self._n
+        self._zf[n2 : n2 + N_WHEELSETS] = forces
+        np.matmul(self._tick_matrix, self._zf, out=self._buf)
+        self._zf[:n2] = self._buf[self._n_out :]
+        y = self._buf[: self._n_out].tolist()
+        return VirtualTrainOutput(
+            position=y[0],
+            velocity=y[1],
+            acceleration=y[2],
+            axle_loads=tuple(y[3:7]),
+            wheelset_velocities=tuple(y[7:11]),
+            wheelset_accelerations=tuple(y[11:15]),
+        )

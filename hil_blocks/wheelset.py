@@ -1,0 +1,114 @@
+"""Wheelset block of the virtual train: reference wheel speed and tangential force (section 3.2).
+
+Full scale, one wheelset, spin dynamics only::
+
+    J dw/dt = C_hat - T_sim r,     T_sim = mu(delta) N,     delta = eq. (16) from (w, x')
+
+``J`` is the wheelset spin inertia (vehicle ``wheelset.Iyy``); the motor rotor and the
+transmission are not modelled (add their inertia reduced to the axle to ``extra_inertia``).
+``C_hat`` is the (estimated, filtered) motor torque, ``N`` the axle load from the virtual train,
+``x'`` the train speed. The speed is bounded to ``[0, omega_max]`` (200 rad/s, paper 3.2).
+
+Integration: linearly implicit (Rosenbrock-)Euler at ``dt`` with ``f(w) = (C - T(w) r) / J``::
+
+    w_next = w + dt f(w) / (1 - dt f'(w))     if f'(w) < 0  (micro-slip: stiff at low speed)
+    w_next = w + dt f(w)                      otherwise     (macro-sliding, physically unstable)
+
+``f'(w) = -r N mu'(delta) d delta/dw / J`` with ``d delta/dw = r / x'`` when ``x' >= r w`` and
+``x' r / (r w)^2`` otherwise. The micro-slip branch is stiff: its time constant
+``J x' / (r^2 N mu')`` is 22 ms at 69 m/s but 1.7 ms at 5 m/s (Manchester values,
+``mu' = 15``), where explicit Euler at 1 ms would be unstable; the implicit correction keeps it
+stable at any speed and reduces to explicit Euler for slow dynamics.
+
+Discrete-block order: ``step`` returns ``w_ws`` and ``T_sim`` of the current state (and the
+acceleration ``dw/dt`` the inputs produce now), then updates ``w`` -- the reference speed
+reacts to ``C_hat`` one tick later.
+
+Example::
+
+    >>> from rig_model.config import load_vehicle
+    >>> from hil_blocks.adhesion import AdhesionConfig
+    >>> vehicle = load_vehicle("vehicles/manchester_wagon.toml")
+    >>> ws = WheelsetBlock(WheelsetConfig(), AdhesionConfig(), vehicle, 1e-3)
+    >>> out = ws.step(0.0, 69.0, 110e3)
+    >>> out.omega, out.tangential_force_full
+    (150.0, 0.0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated
+
+from pydantic import Field
+
+from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, relative_sliding
+from rig_model.config import StrictModel, VehicleConfig
+
+
+class WheelsetConfig(StrictModel):
+    """Wheelset block parameters (full scale, SI).
+
+    ``initial_omega`` [rad/s] (paper: 150), ``omega_max`` [rad/s] (paper: 200),
+    ``extra_inertia`` [kg m^2] added to the wheelset spin inertia (motor/transmission, 0 = not
+    modelled).
+    """
+
+    initial_omega: Annotated[float, Field(ge=0.0)] = 150.0
+    omega_max: Annotated[float, Field(gt=0.0)] = 200.0
+    extra_inertia: Annotated[float, Field(ge=0.0)] = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class WheelsetOutput:
+    omega: float  # w_ws reference wheel angular speed [rad/s]
+    tangential_force_full: float  # T_sim [N], full scale
+    omega_dot: float  # dw_ws/dt [rad/s^2] with the current inputs
+    relative_sliding: float  # delta, eq. (16)
+    mu: float  # adhesion coefficient mu(delta)
+
+
+class WheelsetBlock:
+    """One wheelset of the virtual train: spin dynamics with the simplified adhesion law."""
+
+    def __init__(
+        self,
+        config: WheelsetConfig,
+        adhesion: AdhesionConfig,
+        vehicle: VehicleConfig,
+        dt: float,
+    ) -> None:
+        if not dt > 0.0:
+            raise ValueError(f"WheelsetBlock: dt must be > 0, got {dt!r}")
+        self.config = config
+        self.dt = dt
+        self.law = AdhesionLaw(adhesion)
+        self.radius = vehicle.wheelset.nominal_wheel_radius
+        self.inertia = vehicle.wheelset.Iyy + config.extra_inertia
+        self.reset()
+
+    def reset(self) -> None:
+        self._omega = self.config.initial_omega
+
+    def step(self, motor_torque_full: float, velocity: float, axle_load_full: float) -> WheelsetOutput:
+        """Outputs at the current ``w``; then one linearly implicit Euler step, bounded to
+        ``[0, w_max]``.
+
+        ``motor_torque_full`` C_hat [N m], ``velocity`` train speed x' [m/s], ``axle_load_full``
+        N [N] (full scale).
+        """
+        omega = self._omega
+        r = self.radius
+        delta = relative_sliding(velocity, r, omega)
+        mu, mu_slope = self.law.mu_and_slope(delta)
+        force = mu * axle_load_full
+        omega_dot = (motor_torque_full - force * r) / self.inertia
+        rolling = r * omega
+        ref = max(abs(rolling), abs(velocity))
+        step = self.dt * omega_dot
+        if ref > 0.0 and mu_slope > 0.0:
+            ddelta_domega = r / ref if abs(velocity) >= abs(rolling) else abs(velocity) * r / (ref * ref)
+            jac = -r * axle_load_full * mu_slope * ddelta_domega / self.inertia  # f'(w) < 0
+            step /= 1.0 - self.dt * jac
+        self._omega = min(self.config.omega_max, max(0.0, omega + step))
+        return WheelsetOutput(omega, force, omega_dot, delta, mu)

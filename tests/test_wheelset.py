@@ -1,0 +1,80 @@
+"""Wheelset block: adhesion below the limit (small delta, T r = C), macro-sliding above it."""
+
+from __future__ import annotations
+
+import pytest
+from scipy.optimize import brentq
+
+from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from hil_blocks.wheelset import WheelsetBlock, WheelsetConfig
+from rig_model.config import load_vehicle
+
+V = 69.0  # train speed [m/s], held constant here
+N = 110e3  # axle load [N]
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle("vehicles/manchester_wagon.toml")
+
+
+def _run(block: WheelsetBlock, torque: float, seconds: float):
+    out = None
+    for _ in range(round(seconds / block.dt)):
+        out = block.step(torque, V, N)
+    return out
+
+
+def test_below_adhesion_limit_follows_the_train(vehicle) -> None:
+    adh = AdhesionConfig()
+    block = WheelsetBlock(WheelsetConfig(), adh, vehicle, 1e-3)
+    r = vehicle.wheelset.nominal_wheel_radius
+    torque = 0.6 * adh.mu_static * N * r  # 60 % of the adhesion limit
+    out = _run(block, torque, 1.0)
+    # equilibrium T r = C: delta from inverting mu(delta) N r = C on the micro-slip branch
+    law = AdhesionLaw(adh)
+    delta_eq = brentq(lambda d: law.mu(d) * N * r - torque, 0.0, adh.delta_peak)
+    assert out.relative_sliding == pytest.approx(delta_eq, rel=1e-6)
+    assert 0.0 < out.relative_sliding < adh.delta_peak
+    assert out.tangential_force_full * r == pytest.approx(torque, rel=1e-6)
+    assert out.omega == pytest.approx(V / r / (1 - delta_eq), rel=1e-9)
+    assert abs(out.omega_dot) < 1e-6
+
+
+def test_above_adhesion_limit_macro_sliding(vehicle) -> None:
+    adh = AdhesionConfig()
+    block = WheelsetBlock(WheelsetConfig(), adh, vehicle, 1e-3)
+    r = vehicle.wheelset.nominal_wheel_radius
+    torque = 1.5 * adh.mu_static * N * r
+    out1 = _run(block, torque, 0.5)
+    out2 = _run(block, torque, 0.5)
+    assert out2.relative_sliding > out1.relative_sliding > adh.delta_peak  # growing
+    # deep sliding: mu near its dynamic value, the wheel accelerates at (C - mu N r) / J
+    assert adh.mu_dynamic < out2.mu < adh.mu_static
+    J = vehicle.wheelset.Iyy
+    assert out2.omega_dot == pytest.approx((torque - out2.mu * N * r) / J, rel=1e-12)
+    assert out2.omega_dot > (torque - adh.mu_static * N * r) / J
+
+
+def test_speed_bounded(vehicle) -> None:
+    block = WheelsetBlock(WheelsetConfig(initial_omega=199.0), AdhesionConfig(), vehicle, 1e-3)
+    out = _run(block, 20000.0, 0.5)
+    assert out.omega == 200.0
+    block = WheelsetBlock(WheelsetConfig(initial_omega=1.0), AdhesionConfig(), vehicle, 1e-3)
+    out = _run(block, -20000.0, 0.5)
+    assert out.omega == 0.0
+
+
+def test_stiff_low_speed_is_stable(vehicle) -> None:
+    """At 2 m/s the micro-slip time constant (~0.7 ms) is below dt = 1 ms: explicit Euler would
+    diverge; the block settles on the equilibrium T r = C without oscillating."""
+    adh = AdhesionConfig()
+    v_low = 2.0
+    r = vehicle.wheelset.nominal_wheel_radius
+    block = WheelsetBlock(WheelsetConfig(initial_omega=v_low / r), adh, vehicle, 1e-3)
+    torque = 0.5 * adh.mu_static * N * r
+    deltas = [block.step(torque, v_low, N).relative_sliding for _ in range(300)]
+    law = AdhesionLaw(adh)
+    delta_eq = brentq(lambda d: law.mu(d) * N * r - torque, 0.0, adh.delta_peak)
+    assert deltas[-1] == pytest.approx(delta_eq, rel=1e-6)
+    assert all(0.0 <= d <= delta_eq * (1 + 1e-9) for d in deltas)  # monotone approach, no overshoot
