@@ -1,0 +1,164 @@
+"""Time per wheel-roller pair: contact detection + contact forces, and a brute-force comparison.
+
+Run: ``.venv/bin/python benchmarks/contact.py`` (prints figures; no assertions).
+
+Pose: default scaled profiles (S1002 wheel, UIC60 roller band, 1:5) from ``data/``, the wheel
+frame shifted laterally by ``--lateral`` (default -1.5 mm: a single tread contact; at 0 the S1002
+flange side overlaps the band edge) and yawed, lowered onto the roller until the deepest contact
+has the target penetration, rolling at ~100 rad/s with 0.1 % longitudinal creepage.
+
+Brute force: the same contact point from a general-purpose constrained minimisation
+(``scipy.optimize.minimize``, SLSQP) over the four surface parameters ``(x_w, y_w, x_r, y_r)``:
+minimise the gap ``(p_w - p_r) . n_r`` subject to ``(p_w - p_r)`` being normal to the roller
+(two tangential components zero), started at the nominal point. Penetrations of both methods are
+printed so the comparison is seen to be like for like.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import timeit
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
+
+from rig_model.config import load_rig, load_vehicle
+from rig_model.contact import detect_contacts
+from rig_model.contact_forces import BodyMotion, contact_wrench, pair_wrench
+from rig_model.profiles import Profile, build_profile
+
+
+def _per_call(fn, calls: int) -> float:
+    """Best mean wall time of ``fn()`` [s] over 20 batches of ``calls / 20`` calls (the best batch
+    is the least disturbed by other processes on a shared machine)."""
+    batch = max(calls // 20, 1)
+    return min(timeit.repeat(fn, repeat=20, number=batch)) / batch
+
+
+def _surface_wheel(profile: Profile, rot: np.ndarray, origin: np.ndarray, x: float, y: float) -> np.ndarray:
+    w = float(profile.w(y))
+    return origin + rot @ np.array([x, y, -math.sqrt(w * w - x * x)])
+
+
+def _roller_frame(
+    profile: Profile, x: float, y: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r, dr, _ = (float(v) for v in profile.eval(y))
+    s = math.sqrt(r * r - x * x)
+    p = np.array([x, y, s])
+    t1 = np.array([1.0, 0.0, -x / s])
+    t2 = np.array([0.0, 1.0, r * dr / s])
+    n = np.cross(t1, t2)
+    return p, t1 / np.linalg.norm(t1), t2 / np.linalg.norm(t2), n / np.linalg.norm(n)
+
+
+def brute_force_penetration(wheel: Profile, roller: Profile, rot: np.ndarray, origin: np.ndarray) -> float:
+    """Penetration [m] of the deepest point found by SLSQP over (x_w, y_w, x_r, y_r) in mm."""
+    scale = 1e-3
+
+    def gap(q: np.ndarray) -> tuple[float, float, float]:
+        xw, yw, xr, yr = q * scale
+        d = _surface_wheel(wheel, rot, origin, xw, yw)
+        p, t1, t2, n = _roller_frame(roller, xr, yr)
+        d = d - p
+        return float(d @ n), float(d @ t1), float(d @ t2)
+
+    res = minimize(
+        lambda q: gap(q)[0] / scale,
+        np.zeros(4),
+        method="SLSQP",
+        constraints=[
+            {"type": "eq", "fun": lambda q: gap(q)[1] / scale},
+            {"type": "eq", "fun": lambda q: gap(q)[2] / scale},
+        ],
+        options={"ftol": 1e-14, "maxiter": 200},
+    )
+    return gap(res.x)[0]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--penetration", type=float, default=30e-6, help="target penetration [m]")
+    parser.add_argument(
+        "--lateral",
+        type=float,
+        default=-1.5e-3,
+        help="lateral offset of the wheel frame from the band centre [m]",
+    )
+    parser.add_argument("--yaw", type=float, default=5e-3, help="wheel yaw [rad]")
+    parser.add_argument("--repeat", type=int, default=4000, help="calls per timing")
+    args = parser.parse_args()
+
+    rig = load_rig("rigs/mdm_1to5.toml")
+    vehicle = load_vehicle("vehicles/manchester_wagon.toml")
+    phi = rig.scale.phi_L
+    wheel_radius = vehicle.wheelset.nominal_wheel_radius / phi
+    wheel = build_profile(vehicle.wheel_profile, wheel_radius, phi, "wheel")
+    roller = build_profile(rig.roller.profile, rig.roller.radius, phi, "roller")
+
+    rot = Rotation.from_euler("z", args.yaw).as_matrix()
+    y_lat = args.lateral
+    height = float(roller.w(y_lat)) + float(wheel.w(0.0)) - args.penetration
+    origin = np.array([0.0, y_lat, height])
+
+    for _ in range(4):  # lift/lower the wheel until the deepest point has the target penetration
+        contacts = detect_contacts(wheel, roller, rot, origin)
+        if not contacts:
+            raise SystemExit(f"benchmark pose: no contact detected at O = {origin}")
+        deepest = min(contacts, key=lambda c: c.penetration)
+        origin = origin + np.array([0.0, 0.0, (-args.penetration - deepest.penetration) / deepest.normal[2]])
+    contacts = detect_contacts(wheel, roller, rot, origin)
+
+    omega_r = 100.0
+    roller_motion = BodyMotion(np.zeros(3), np.zeros(3), np.array([0.0, omega_r, 0.0]))
+    omega_w = omega_r * rig.roller.radius / wheel_radius * 1.001
+    wheel_motion = BodyMotion(origin, np.zeros(3), rot @ np.array([0.0, -omega_w, 0.0]))
+    material = rig.material
+    mu = 0.3
+
+    t_detect = _per_call(lambda: detect_contacts(wheel, roller, rot, origin), args.repeat)
+    t_forces = _per_call(
+        lambda: [contact_wrench(c, wheel_motion, roller_motion, material, mu) for c in contacts], args.repeat
+    )
+    t_single = _per_call(
+        lambda: contact_wrench(contacts[0], wheel_motion, roller_motion, material, mu), args.repeat
+    )
+    t_total = _per_call(
+        lambda: pair_wrench(
+            detect_contacts(wheel, roller, rot, origin), wheel_motion, roller_motion, material, mu
+        ),
+        args.repeat,
+    )
+    t_brute = _per_call(lambda: brute_force_penetration(wheel, roller, rot, origin), 20)
+    p_brute = brute_force_penetration(wheel, roller, rot, origin)
+
+    pair = pair_wrench(contacts, wheel_motion, roller_motion, material, mu)
+    deepest = min(c.penetration for c in contacts)
+    print(
+        f"pose: penetration target {args.penetration * 1e6:.1f} um, lateral {args.lateral * 1e3:.2f} mm, "
+        f"yaw {args.yaw * 1e3:.1f} mrad; {len(contacts)} contact(s)"
+    )
+    for c, w in zip(contacts, pair.contacts, strict=True):
+        print(
+            f"  contact y_w = {c.y_w * 1e3:+.3f} mm: penetration {c.penetration * 1e6:.2f} um, "
+            f"N = {w.normal_force:.1f} N, "
+            f"a/b = {w.semi_axis_a * 1e3:.3f}/{w.semi_axis_b * 1e3:.3f} mm, xi = {w.creepage_long:.2e}, "
+            f"Tx = {w.tangential_long:.2f} N, Ty = {w.tangential_lat:.3f} N"
+        )
+    print(f"detection (detect_contacts)        : {t_detect * 1e6:9.1f} us per pair")
+    print(
+        f"forces (contact_wrench, all points): {t_forces * 1e6:9.1f} us per pair "
+        f"({t_single * 1e6:.1f} us per contact)"
+    )
+    print(f"total (detect + pair_wrench)       : {t_total * 1e6:9.1f} us per pair")
+    print(
+        f"brute-force detection (SLSQP, 4 par): {t_brute * 1e6:9.1f} us per pair -> speedup of detection "
+        f"x{t_brute / t_detect:.0f}"
+    )
+    print(f"penetration: semi-analytic {deepest * 1e6:.4f} um, brute force {p_brute * 1e6:.4f} um")
+
+
+if __name__ == "__main__":
+    main()
