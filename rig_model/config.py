@@ -290,3 +290,188 @@ def load_vehicle(path: str | Path) -> VehicleConfig:
 
 def load_rig(path: str | Path) -> RigConfig:
     return load_toml(resolve_data_path(path), RigConfig)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rig model, solver and disturbances (Exudyn model, rig_model/model.py)
+# ---------------------------------------------------------------------------------------------
+
+
+class RestraintConfig(StrictModel):
+    """How the rig holds the half carbody (it rests on one bogie only, so the rig must hold it).
+
+    Explicit solvers reject joints, so the restraint is a stiff spring-damper from the half
+    carbody's CG to ground in x (reacts the traction force), y (no lateral drift), pitch and yaw
+    (the secondary springs of one bogie give no pitch/yaw stiffness). Vertical and roll are left
+    to the secondary suspension. Each direction is given as the natural frequency [Hz] of the
+    half carbody alone on that spring and a damping ratio; defaults put these modes at 50 Hz,
+    above the 10-31.8 Hz band of the imbalance and the < 10 Hz torque content (paper 3.1.3).
+
+    ``traction_rod_stiffness_full`` [N/m, full scale, scaled by phi_L^3]: longitudinal
+    bogie-carbody link (traction rod; design value, the Manchester benchmark has none). Without it
+    only the soft secondary kx holds the bogie: the traction force would shift the wheels ~25 mm
+    (scaled) off the roller tops, where the wheel load's negative geometric stiffness
+    (-load / (r_wheel + r_roller)) is of the order of the secondary kx.
+    ``traction_rod_damping_full`` [N s/m, full scale]: its bush damping (design value, damping
+    ratio ~0.15 of the ~4.5 Hz bogie-on-traction-rod mode; on free rollers the wheelsets can roll
+    fore and aft over the rollers, so the creep forces do not damp that mode).
+    """
+
+    frequency_x: PositiveFloat = 50.0
+    frequency_y: PositiveFloat = 50.0
+    frequency_pitch: PositiveFloat = 50.0
+    frequency_yaw: PositiveFloat = 50.0
+    damping_ratio: NonNegativeFloat = 0.2
+    traction_rod_stiffness_full: NonNegativeFloat = 5.0e6
+    traction_rod_damping_full: NonNegativeFloat = 5.0e4
+
+
+class ModelConfig(StrictModel):
+    """Options of the scaled-rig multibody model.
+
+    ``weight_offset_factor`` f: every vehicle body gets a constant vertical offset force
+    f x (its weight), so the static contact load is (1 + f) x weight. Iwnicki scaling (paper
+    3.1.1) scales weight with phi_L^3 but inertial forces with phi_L^4; the scaled weight is
+    phi_L times too large compared with the dynamics, so the load similar to the full-scale
+    vehicle is weight / phi_L, i.e. f = 1/phi_L - 1 (an upward offset of 0.8 x weight at 1:5).
+    ``None`` (default) selects that similar value; 0 keeps the plain scaled weight.
+    ``mu``: wheel-roller friction coefficient of the rig (dry steel; degraded adhesion is
+    simulated by the HIL wheelset block, not by the rig).
+    ``nonlinear_suspension``: add the vehicle's lateral bogie-carbody bump stops (force table)
+    as a nonlinear force element. ``contact_damping`` k_v [N s/m] of eq. (13); ``None`` uses
+    ``rig_model.contact_forces.DEFAULT_CONTACT_DAMPING``.
+    """
+
+    weight_offset_factor: Annotated[float, Field(gt=-1.0, le=10.0)] | None = None
+    mu: Annotated[float, Field(gt=0.0, le=1.0)] = 0.3
+    gravity: PositiveFloat = 9.81
+    nonlinear_suspension: bool = False
+    contact_damping: NonNegativeFloat | None = None
+    restraint: RestraintConfig = RestraintConfig()
+
+
+class SolverConfig(StrictModel):
+    """Exudyn time integration.
+
+    ``kind``: ``implicit`` generalized-alpha at fixed step (default), ``explicit`` RK44 at fixed
+    step, ``variable`` DOPRI5 with step control. ``step`` [s] is the fixed step (the initial and
+    maximum step for ``variable``); measured limits (rig_model.model): implicit 2e-4, RK44 5e-4,
+    DOPRI5 maximum 1e-3. ``spectral_radius`` is generalized-alpha's rho_inf.
+    ``loads_jacobian`` adds numerical load Jacobians to Newton (slower; it did not converge
+    better here). ``adaptive_step`` (implicit): when Newton fails (e.g. as a contact point jumps
+    or a wheel unloads for an instant), Exudyn retries the step with a smaller one, down to
+    ``minimum_step``; ``False`` turns such a failure into an error at once.
+    ``max_lateral_displacement`` [m] and ``max_speed`` [rad/s] bound the state: crossing them
+    stops the run with :class:`rig_model.model.RigSimulationError` (divergence guard).
+    """
+
+    kind: Literal["implicit", "explicit", "variable"] = "implicit"
+    step: Annotated[float, Field(gt=0.0, le=0.01)] = 2.0e-4
+    spectral_radius: Annotated[float, Field(ge=0.0, le=1.0)] = 0.8
+    newton_relative_tolerance: PositiveFloat = 1.0e-6
+    newton_absolute_tolerance: PositiveFloat = 1.0e-8
+    newton_max_iterations: Annotated[int, Field(ge=1, le=100)] = 25
+    loads_jacobian: bool = False
+    adaptive_step: bool = True
+    relative_tolerance: PositiveFloat = 1.0e-6
+    absolute_tolerance: PositiveFloat = 1.0e-8
+    minimum_step: PositiveFloat = 1.0e-7
+    max_lateral_displacement: PositiveFloat = 0.02
+    max_speed: PositiveFloat = 400.0
+
+
+class ImbalanceConfig(StrictModel):
+    """Dynamic imbalance of one rotor (wheelset or roller), paper 3.1.3.
+
+    Two eccentric masses, one in each wheel (or running-band) plane: unbalance U = m e [kg m]
+    and angular position ``phase`` [rad] in the rotor frame (0 = +x, pi/2 = +z). Equal phases
+    give a static imbalance, opposite phases a couple (products of inertia); the rotating force is
+    U omega^2.
+    """
+
+    unbalance_left: NonNegativeFloat = 0.0
+    phase_left: float = 0.0
+    unbalance_right: NonNegativeFloat = 0.0
+    phase_right: float = 0.0
+
+
+class UncertaintyConfig(StrictModel):
+    """Seeded parameter uncertainty: relative standard deviations of masses, stiffnesses, dampings.
+
+    Each body mass (and its inertias by the same factor), each suspension stiffness and damping
+    is multiplied by ``1 + std * n`` with ``n`` standard normal (clipped to +-3) drawn from
+    ``numpy.random.default_rng(seed)``.
+    """
+
+    seed: int = 0
+    mass_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
+    stiffness_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
+    damping_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
+
+
+class SensorNoiseConfig(StrictModel):
+    """Measurement noise on the rig sensors, generated by ``hil_blocks.noise.MeasurementNoise``
+    (band-limited white noise; one independent generator per roller, seeds ``seed``, ``seed + 1``).
+    One sample is drawn per ``RigModel.measurements()`` call, which is assumed to happen every
+    ``sample_time`` [s] (the HIL tick). Off unless ``enabled``. The HIL loop may add its own
+    noise instead; enable only one of the two."""
+
+    enabled: bool = False
+    w_rm_rms: NonNegativeFloat = 0.002
+    t_mis_rms: NonNegativeFloat = 0.2
+    cutoff_hz: PositiveFloat = 50.0
+    order: Annotated[int, Field(ge=1, le=8)] = 2
+    sample_time: Annotated[float, Field(gt=0.0, le=0.01)] = 1.0e-3
+    seed: int = 0
+
+
+class DisturbanceConfig(StrictModel):
+    """Simulated disturbances of the rig, paper 3.1.3 (all off by default).
+
+    ``bogie_offset_x`` / ``bogie_offset_y`` [m, scaled]: initial longitudinal / lateral offset of
+    the bogie with its wheelsets relative to the rollers (``bogie_offset_y`` is ``Gy(t0)``).
+    """
+
+    bogie_offset_x: Annotated[float, Field(ge=-0.01, le=0.01)] = 0.0
+    bogie_offset_y: Annotated[float, Field(ge=-0.01, le=0.01)] = 0.0
+    wheelset_imbalance: tuple[ImbalanceConfig, ImbalanceConfig] = (
+        ImbalanceConfig(),
+        ImbalanceConfig(),
+    )
+    roller_imbalance: tuple[ImbalanceConfig, ImbalanceConfig] = (
+        ImbalanceConfig(),
+        ImbalanceConfig(),
+    )
+    uncertainty: UncertaintyConfig = UncertaintyConfig()
+    noise: SensorNoiseConfig = SensorNoiseConfig()
+
+
+class RigModelConfig(StrictModel):
+    """Everything :class:`rig_model.model.RigModel` needs: vehicle (full scale), rig (scaled),
+    model options, solver, disturbances and the initial wheel speed [rad/s] (paper: 150)."""
+
+    vehicle: VehicleConfig
+    rig: RigConfig
+    model: ModelConfig = ModelConfig()
+    solver: SolverConfig = SolverConfig()
+    disturbances: DisturbanceConfig = DisturbanceConfig()
+    initial_wheel_speed: Annotated[float, Field(ge=0.0, le=400.0)] = 150.0
+
+
+def load_rig_model(
+    vehicle: str | Path = "vehicles/manchester_wagon.toml",
+    rig: str | Path = "rigs/mdm_1to5.toml",
+    model: str | Path | None = None,
+) -> RigModelConfig:
+    """Combine the vehicle and rig files; ``model`` optionally names a TOML with the
+    ``[model]``, ``[solver]``, ``[disturbances]`` sections and ``initial_wheel_speed``."""
+    data: dict[str, Any] = {
+        "vehicle": load_vehicle(vehicle).model_dump(),
+        "rig": load_rig(rig).model_dump(),
+    }
+    source = f"{vehicle} + {rig}"
+    if model is not None:
+        path = resolve_data_path(model)
+        data.update(read_toml(path))
+        source = str(path)
+    return validate_dict(data, RigModelConfig, source)

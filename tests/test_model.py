@@ -1,0 +1,224 @@
+"""Exudyn rig model: static equilibrium, state handling, traction, bad input (paper 3.1.1).
+
+Runs use RK44 at 0.5 ms unless a test says otherwise (the fixed step that resolves the wheelset's
+contact modes, see rig_model.model); simulated times are short to keep the file fast.
+"""
+
+from __future__ import annotations
+
+import exudyn as exu
+import numpy as np
+import pytest
+
+from rig_model.config import ImbalanceConfig, UncertaintyConfig, load_rig_model
+from rig_model.disturbances import ParameterFactors, RollerImbalance, wheelset_imbalance_inertia
+from rig_model.model import RigModel, RigSimulationError, bump_stop_force, rotation_matrix
+
+
+def _config(kind: str = "explicit", step: float = 5e-4, **disturbances):
+    cfg = load_rig_model()
+    cfg.solver.kind = kind
+    cfg.solver.step = step
+    for key, value in disturbances.items():
+        setattr(cfg.disturbances, key, value)
+    return cfg
+
+
+def _vertical_load_from_config(cfg) -> float:
+    """Weight + offset of half carbody, bogie and two wheelsets [N], from the config alone."""
+    veh, phi = cfg.vehicle, cfg.rig.scale.phi_L
+    mass_full = 0.5 * veh.carbody.mass + veh.bogie.mass + 2 * veh.wheelset.mass
+    offset = cfg.model.weight_offset_factor
+    factor = 1.0 / phi if offset is None else 1.0 + offset  # (1 + f), default f = 1/phi - 1
+    return mass_full / phi**3 * cfg.model.gravity * factor
+
+
+@pytest.fixture(scope="module")
+def settled() -> RigModel:
+    model = RigModel(_config())
+    model.step_to(0.05)
+    return model
+
+
+def test_static_equilibrium_contact_load_equals_weight_plus_offset(settled: RigModel) -> None:
+    expected = _vertical_load_from_config(settled.config)
+    initial = settled.history()["truth.contact_force"][0][:, 2]
+    for fz in (initial, settled.truth().contact_force[:, 2]):
+        assert fz.sum() == pytest.approx(expected, rel=5e-3)
+        # left = right (pairs: front-left, front-right, rear-left, rear-right)
+        assert fz[0] == pytest.approx(fz[1], rel=5e-3)
+        assert fz[2] == pytest.approx(fz[3], rel=5e-3)
+    normal = settled.truth().normal_force
+    assert normal.sum() == pytest.approx(expected, rel=5e-3)
+    assert normal[0] == pytest.approx(normal[1], rel=5e-3)
+
+
+def test_static_equilibrium_has_no_drop_transient(settled: RigModel) -> None:
+    """Positions after 50 ms equal the initial ones (no sag left to settle)."""
+    poses = settled.body_poses()
+    for name, body in settled.bodies.items():
+        np.testing.assert_allclose(poses[name][0], body.position, atol=2e-7, err_msg=name)
+
+
+def test_state_unpacking_matches_exudyn_node_outputs() -> None:
+    """The contact loads read position, rotation and angular velocity from the raw LG-node
+    coordinates; they must equal Exudyn's own node outputs (with yaw and roll present)."""
+    model = RigModel(_config(bogie_offset_y=6e-4))
+    model.step_to(0.01)
+    e = model._evaluation()
+    mbs = model.mbs
+    for i, name in enumerate(("wheelset_front", "wheelset_rear")):
+        node = model.node_index[name]
+        k = mbs.GetNodeODE2Index(node)
+        rot = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.RotationMatrix)).reshape(3, 3)
+        np.testing.assert_allclose(rotation_matrix(e.q[k + 3 : k + 6]), rot, atol=1e-12)
+        np.testing.assert_allclose(e.rotation[i], rot, atol=1e-12)
+        omega = mbs.GetNodeOutput(node, exu.OutputVariableType.AngularVelocity)
+        np.testing.assert_allclose(rot @ e.v[k + 3 : k + 6], omega, atol=1e-9)
+        pos = mbs.GetNodeOutput(node, exu.OutputVariableType.Position)
+        np.testing.assert_allclose(model._ws_ref[i] + e.q[k : k + 3], pos, atol=1e-15)
+    assert abs(model.truth().yaw).max() > 1e-5  # the check above saw a yawed wheelset
+
+
+def test_traction_torque_accelerates_wheels_and_rollers_by_total_inertia() -> None:
+    """Motor torque C on each wheelset, rollers free. Per wheelset the angular momentum of wheel
+    and roller referred to the wheel obeys J_w dw_w/dt - J_r (r/R) dw_r/dt = C exactly; wheel
+    and roller (-w_r R/r) each gain C t / J_total, J_total = J_w + J_r (r/R)^2, up to the slip,
+    which oscillates with the ~4 Hz fore-aft mode of the bogie (excited by the torque step)."""
+    torque = 1.0  # N m scaled (limit 6.4 N m)
+    model = RigModel(_config())
+    model.set_motor_torques(torque, torque)
+    rows = model.simulate(0.3)
+    cfg = model.config
+    j_w = cfg.vehicle.wheelset.Iyy / cfg.rig.scale.phi_L**5
+    j_r = cfg.rig.roller.spin_inertia
+    ratio = -model.initial_roller_speed / cfg.initial_wheel_speed  # r/R at the contacts
+    t = rows["time"]
+    w_w, w_r = rows["truth.wheel_speed"], rows["truth.roller_speed"]
+    for i in range(2):
+        j_total = j_w + j_r * ratio[i] ** 2
+        gain_wheel = w_w[:, i] - w_w[0, i]
+        gain_roller = -(w_r[:, i] - w_r[0, i]) / ratio[i]
+        momentum = j_w * gain_wheel + j_r * ratio[i] ** 2 * gain_roller
+        assert momentum[-1] == pytest.approx(torque * t[-1], rel=1e-2)
+        assert gain_wheel[-1] == pytest.approx(torque * t[-1] / j_total, rel=2e-2)
+        assert gain_roller[-1] == pytest.approx(torque * t[-1] / j_total, rel=2e-2)
+        late = t > 0.02
+        slope = np.polyfit(t[late], 0.5 * (gain_wheel + gain_roller)[late], 1)[0]
+        assert slope == pytest.approx(torque / j_total, rel=2e-2)
+    # T_mis > 0 in traction
+    assert np.all(model.measurements().tangential_force > 0.0)
+
+
+def test_unstable_step_stops_with_clear_error_and_keeps_data() -> None:
+    model = RigModel(_config(step=5e-3, bogie_offset_y=6e-4))
+    with pytest.raises(RigSimulationError, match=r"stopped at t = .*(diverg|exceeds|not finite)"):
+        model.simulate(0.5)
+    assert len(model.history()["time"]) >= 1  # data so far kept
+
+
+def test_newton_failure_stops_with_clear_error() -> None:
+    cfg = _config(kind="implicit", step=1e-3)
+    cfg.solver.adaptive_step = False
+    model = RigModel(cfg)
+    model.set_motor_torques(1.0, 1.0)
+    with pytest.raises(RigSimulationError, match=r"stopped at t = .*solver failed"):
+        model.step_to(0.05)
+    with pytest.raises(RigSimulationError):  # a failed model stays failed
+        model.step_to(0.1)
+
+
+def test_wheelset_imbalance_inertia_is_point_mass_closed_form() -> None:
+    """COM and products of inertia of two eccentric masses (first order in e)."""
+    imb = ImbalanceConfig(unbalance_left=2e-4, phase_left=0.3, unbalance_right=1e-4, phase_right=2.0)
+    mass, s = 14.5, 0.15
+    com, tensor = wheelset_imbalance_inertia(mass, np.array([0.3, 0.03, 0.3]), imb, s)
+    points = [(2e-4, 0.3, s), (1e-4, 2.0, -s)]  # (m e, phase, y)
+    ux = sum(u * np.cos(p) for u, p, _ in points)
+    uz = sum(u * np.sin(p) for u, p, _ in points)
+    np.testing.assert_allclose(com, [ux / mass, 0.0, uz / mass], rtol=1e-12)
+    assert tensor[0, 1] == pytest.approx(-sum(u * np.cos(p) * y for u, p, y in points))
+    assert tensor[1, 2] == pytest.approx(-sum(u * np.sin(p) * y for u, p, y in points))
+    np.testing.assert_allclose(np.diag(tensor), [0.3, 0.03, 0.3])
+
+
+def test_roller_imbalance_force_is_centripetal() -> None:
+    imb = RollerImbalance.from_config(ImbalanceConfig(unbalance_left=3e-4, phase_left=0.5), 0.15)
+    theta, omega = 1.1, -150.0
+    f = imb.inertial_force(theta, omega, 0.0)
+    # eccentric mass at angle phase - theta in the x-z plane (rotation about +y by theta)
+    direction = np.array([np.cos(0.5 - theta), 0.0, np.sin(0.5 - theta)])
+    np.testing.assert_allclose(f, -3e-4 * omega**2 * direction, rtol=1e-12)
+    assert imb.gravity_torque(theta, 9.81) == pytest.approx(3e-4 * 9.81 * direction[0])
+
+
+def test_parameter_uncertainty_is_seeded_and_scaled() -> None:
+    cfg = UncertaintyConfig(seed=7, mass_std=0.05, stiffness_std=0.1)
+    a = ParameterFactors.draw(cfg, ["m1", "m2"], ["k1", "k2", "k3"])
+    b = ParameterFactors.draw(cfg, ["m1", "m2"], ["k1", "k2", "k3"])
+    assert a == b
+    assert a.damping == {"k1": 1.0, "k2": 1.0, "k3": 1.0}
+    assert all(0.85 <= v <= 1.15 for v in a.mass.values())
+    assert len(set(a.stiffness.values())) == 3
+
+
+def test_uncertain_masses_keep_the_static_equilibrium() -> None:
+    """Seeded mass/stiffness perturbations: the contact carries the perturbed weights."""
+    cfg = _config()
+    cfg.disturbances.uncertainty = UncertaintyConfig(seed=3, mass_std=0.05, stiffness_std=0.05)
+    model = RigModel(cfg)
+    nominal = _vertical_load_from_config(cfg)
+    perturbed = sum(model.vertical_load(name) for name in model.bodies)
+    assert abs(perturbed / nominal - 1.0) > 1e-3  # the masses did change
+    fz = model.truth().contact_force[:, 2]
+    assert fz.sum() == pytest.approx(perturbed, rel=1e-6)
+    model.step_to(0.02)
+    assert model.truth().contact_force[:, 2].sum() == pytest.approx(perturbed, rel=5e-3)
+
+
+def test_pre_step_hook_runs_once_per_step_at_end_time_and_drives_torques() -> None:
+    model = RigModel(_config(), record_period=None)
+    times = []
+
+    def hook(m: RigModel, t: float) -> None:
+        times.append(t)
+        m.set_roller_torques(-0.5, 0.0)  # accelerates the front roller (w < 0)
+
+    model.set_pre_step_hook(hook)
+    w0 = model.measurements().roller_speed
+    model.step_to(0.01)
+    np.testing.assert_allclose(times, 5e-4 * np.arange(1, 21), atol=1e-12)
+    w1 = model.measurements().roller_speed
+    assert w1[0] < w0[0] - 1e-3  # front roller sped up (more negative)
+    assert abs(w1[1] - w0[1]) < abs(w1[0] - w0[0])
+
+
+def test_measurement_noise_has_the_configured_rms() -> None:
+    cfg = _config()
+    cfg.disturbances.noise.enabled = True
+    model = RigModel(cfg, record_period=None)
+    samples = [model.measurements() for _ in range(4000)]
+    speed = np.array([s.roller_speed for s in samples])
+    force = np.array([s.tangential_force for s in samples])
+    clean = model.measurements(noise=False)
+    np.testing.assert_allclose(speed.mean(axis=0), clean.roller_speed, atol=5e-4)
+    np.testing.assert_allclose(speed.std(axis=0), cfg.disturbances.noise.w_rm_rms, rtol=0.2)
+    np.testing.assert_allclose(force.std(axis=0), cfg.disturbances.noise.t_mis_rms, rtol=0.2)
+    assert abs(np.corrcoef(force[:, 0], force[:, 1])[0, 1]) < 0.2  # independent rollers
+
+
+def test_bump_stop_follows_the_vehicle_table_and_builds() -> None:
+    cfg = _config()
+    cfg.model.nonlinear_suspension = True
+    stops = cfg.vehicle.bump_stops
+    phi = cfg.rig.scale.phi_L
+    gap, force = np.array(stops.displacement) / phi, np.array(stops.force) / phi**4
+    # at a table point, between two points (linear), mirrored, inside the clearance
+    assert bump_stop_force(gap[4], gap, force) == pytest.approx(force[4])
+    mid = 0.5 * (gap[5] + gap[6])
+    assert bump_stop_force(-mid, gap, force) == pytest.approx(-0.5 * (force[5] + force[6]))
+    assert bump_stop_force(0.5 * gap[1], gap, force) == 0.0
+    model = RigModel(cfg, record_period=None)
+    model.step_to(0.005)
+    out = model.mbs.GetObjectOutput(model.bump_stop_index, exu.OutputVariableType.Force)
+    np.testing.assert_allclose(out, 0.0, atol=1e-12)  # centred: inside the clearance
