@@ -63,6 +63,16 @@ form ``F`` has no poles where it is valid (``N_z < 0``; the paper's ratios of eq
 gone); a sampled sign change without a root (a jump) converges to a point with ``|F|`` large and
 is rejected.
 
+Backends: ``"numpy"`` is the reference implementation above (vectorised scan, scalar Python
+refinement); ``"numba"`` runs the same algorithm with the same acceptance tests and tolerances
+as one compiled kernel (:mod:`rig_model.contact_kernel`) on the profiles'
+:meth:`~rig_model.profiles.Profile.kernel_data` (exact evaluations operation for operation; the
+grid values, which only bracket roots, in an equivalent cheaper form), and returns the same
+contacts to rounding (``tests/test_contact_kernel.py``); ``"auto"`` picks numba when it is
+importable and both profiles expose kernel data (user-defined profile classes do not).
+:func:`detect_contacts` uses ``"auto"``; :class:`ContactDetector` defaults to ``"numpy"`` (its
+:meth:`~ContactDetector.scan` and :meth:`~ContactDetector.f_exact` expose the reference grid).
+
 Curvature sign convention: positive = convex (a cylinder of radius ``R`` has ``1/R`` in the
 rolling direction); ``curvature_*`` = (rolling-direction curvature ``1/(w sqrt(1+w'^2))``,
 lateral curvature ``-w''/(1+w'^2)^{3/2}``) of each body in its own principal directions (the
@@ -75,6 +85,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 
@@ -104,6 +115,10 @@ TANGENCY_RATIO = 0.25
 TANGENCY_MAXITER = 6
 #: Roots whose wheel points are closer than this [m] are one contact.
 MERGE_DISTANCE = 1e-6
+
+#: Implementation of the detection: see the module docstring.
+Backend = Literal["auto", "numba", "numpy"]
+BACKENDS = ("auto", "numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -191,13 +206,23 @@ class ContactDetector:
     """Semi-analytic contact detection for one wheel profile and one roller profile.
 
     The pose-independent parts (wheel grid values, roller inverse tables) are computed once
-    here; :meth:`detect` then costs one vectorised scan plus a few scalar refinements.
+    here; :meth:`detect` then costs one vectorised scan plus a few scalar refinements
+    (``backend="numpy"``) or one call of the compiled kernel (``"numba"``; ``"auto"``: numba when
+    possible, see the module docstring); :attr:`backend` is the one in use.
     ``grid_step`` [m] is the sampling of ``F(y_w)``: two roots closer than it can be missed.
     """
 
-    def __init__(self, wheel: Profile, roller: Profile, grid_step: float = DEFAULT_GRID_STEP) -> None:
+    def __init__(
+        self,
+        wheel: Profile,
+        roller: Profile,
+        grid_step: float = DEFAULT_GRID_STEP,
+        backend: Backend = "numpy",
+    ) -> None:
         if not grid_step > 0.0:
             raise ValueError(f"ContactDetector: grid_step must be > 0, got {grid_step!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"ContactDetector: backend must be one of {BACKENDS}, got {backend!r}")
         self.wheel, self.roller = wheel, roller
         n = max(8, math.ceil((wheel.y_max - wheel.y_min) / grid_step) + 1)
         self.y_grid = np.linspace(wheel.y_min, wheel.y_max, n)
@@ -208,6 +233,37 @@ class ContactDetector:
         self._a = self.y_grid + self._ww  # wheel-axis point of the normal line, eq (1)
         self._sg = np.array([[1.0], [-1.0]])  # the two branches of eq (9)
         self.pieces = _roller_pieces(roller, ROLLER_TABLE_POINTS)
+        self.backend: Literal["numba", "numpy"] = "numpy"
+        if backend != "numpy":
+            self._setup_kernel(backend == "numba")
+
+    def _setup_kernel(self, required: bool) -> None:
+        """Pack the grid, the roller tables and both profiles for the compiled kernel; without
+        numba or kernel data: an error if ``required``, else the numpy path stays."""
+        missing = [
+            name for name, p in (("wheel", self.wheel), ("roller", self.roller)) if p.kernel_data() is None
+        ]
+        try:
+            from rig_model import contact_kernel
+        except ImportError as exc:
+            if required:
+                raise ValueError(f"ContactDetector: backend 'numba' needs numba ({exc})") from exc
+            return
+        if missing:
+            if required:
+                raise ValueError(
+                    f"ContactDetector: backend 'numba' needs kernel_data() of the {' and '.join(missing)} "
+                    f"profile ({', '.join(type(getattr(self, m)).__name__ for m in missing)} has none)"
+                )
+            return
+        self._kernel = contact_kernel
+        self._kernel_args = (
+            contact_kernel.pack_profile(self.wheel.kernel_data()),
+            contact_kernel.pack_profile(self.roller.kernel_data()),
+            np.ascontiguousarray(np.stack([self.y_grid, self._w, self._ww, self._a])),
+            contact_kernel.pack_pieces([(p.curved, p.key, p.y_tab, p.g_tab) for p in self.pieces]),
+        )
+        self.backend = "numba"
 
     # -- grid scan -------------------------------------------------------------------------
 
@@ -490,6 +546,8 @@ class ContactDetector:
         O = np.asarray(O, dtype=float)  # noqa: E741 (the paper's O)
         if R.shape != (3, 3) or O.shape != (3,):
             raise ValueError(f"detect_contacts: R must be 3x3 and O a 3-vector, got {R.shape}, {O.shape}")
+        if self.backend == "numba":
+            return self._detect_kernel(R, O, float(max_penetration_check))
         pose = (*R.ravel().tolist(), *O.tolist())
         y = self._y_list
         prune_gap = max_penetration_check + PRUNE_STEPS * (y[1] - y[0])
@@ -530,10 +588,46 @@ class ContactDetector:
         found.sort(key=lambda c: c.y_w)
         return found
 
+    def _detect_kernel(
+        self,
+        R: np.ndarray,
+        O: np.ndarray,  # noqa: E741 (the paper's O)
+        max_penetration_check: float,
+    ) -> list[ContactPoint]:
+        """:meth:`detect` by the compiled kernel (same contacts, same order)."""
+        k = self._kernel
+        # C-contiguous float64: the one specialisation of the kernel (no recompilation)
+        rows = k.detect(
+            np.ascontiguousarray(R), np.ascontiguousarray(O), *self._kernel_args, max_penetration_check
+        )
+        if rows.shape[0] > 1:
+            rows = rows[np.argsort(rows[:, k.COL_Y_W], kind="stable")]
+        out = []
+        for row, v in zip(rows, rows.tolist(), strict=True):
+            # the object ContactPoint(...) makes (a frozen dataclass without __post_init__),
+            # filled in one step instead of its twelve object.__setattr__ calls (~3 us)
+            cp = object.__new__(ContactPoint)
+            cp.__dict__.update(
+                p_wheel=row[k.COL_P_WHEEL : k.COL_P_WHEEL + 3],
+                p_roller=row[k.COL_P_ROLLER : k.COL_P_ROLLER + 3],
+                normal=row[k.COL_NORMAL : k.COL_NORMAL + 3],
+                tangent_long=row[k.COL_TANGENT_LONG : k.COL_TANGENT_LONG + 3],
+                tangent_lat=row[k.COL_TANGENT_LAT : k.COL_TANGENT_LAT + 3],
+                penetration=v[k.COL_PENETRATION],
+                x_w=v[k.COL_X_W],
+                y_w=v[k.COL_Y_W],
+                x_r=v[k.COL_X_R],
+                y_r=v[k.COL_Y_R],
+                curvature_wheel=(v[k.COL_CURVATURE_WHEEL], v[k.COL_CURVATURE_WHEEL + 1]),
+                curvature_roller=(v[k.COL_CURVATURE_ROLLER], v[k.COL_CURVATURE_ROLLER + 1]),
+            )
+            out.append(cp)
+        return out
+
 
 @lru_cache(maxsize=64)
-def _detector(wheel: Profile, roller: Profile) -> ContactDetector:
-    return ContactDetector(wheel, roller)
+def _detector(wheel: Profile, roller: Profile, backend: Backend) -> ContactDetector:
+    return ContactDetector(wheel, roller, backend=backend)
 
 
 def detect_contacts(
@@ -542,6 +636,7 @@ def detect_contacts(
     R: np.ndarray,
     O: np.ndarray,  # noqa: E741 (the paper's O, fixed API name)
     max_penetration_check: float = 0.0,
+    backend: Backend = "auto",
 ) -> list[ContactPoint]:
     """All contact points between ``wheel`` and ``roller`` for the pose ``(R, O)``.
 
@@ -551,5 +646,8 @@ def detect_contacts(
     max_penetration_check`` [m] (0: overlapping surfaces only; a positive value also returns
     near-contacts with a gap below it). No limit on the number of contacts. The detector of a
     profile pair (grid, tables) is built on first use and cached (profiles compare by identity).
+    ``backend``: ``"auto"`` (compiled kernel when numba and the profiles' kernel data are
+    available), ``"numba"`` (that kernel or a ValueError) or ``"numpy"`` (reference path); all
+    give the same contacts (see the module docstring).
     """
-    return _detector(wheel, roller).detect(R, O, max_penetration_check)
+    return _detector(wheel, roller, backend).detect(R, O, max_penetration_check)

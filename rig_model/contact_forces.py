@@ -29,8 +29,12 @@ For one contact point found by :func:`rig_model.contact.detect_contacts`:
 The force on the wheel is ``F = N n + Tx t_long + Ty t_lat`` (roller frame), applied at ``P`` with
 the spin moment ``M_sp n``; the roller receives ``-F`` and ``-M_sp n`` at the same point.
 
-Speed: everything is done on plain floats (~25 us per call on an idle 2-core machine, see
-``benchmarks/contact.py``); the vectors of the result are the only numpy arrays created.
+Backends: ``"numpy"`` is the reference implementation here, on plain floats (~25 us per call
+on an idle 2-core machine); ``"numba"`` computes the same operations in one compiled kernel
+(:func:`rig_model.contact_kernel.wrench`) and builds the same :class:`ContactWrench`; ``"auto"``
+(the default) uses numba when it is importable. Parameter checks are the same for both; invalid
+contact or motion data and out-of-range Hertz/Kalker inputs raise the reference path's errors.
+Timings: ``benchmarks/contact.py``.
 """
 
 from __future__ import annotations
@@ -38,12 +42,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from types import ModuleType
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from rig_model.config import MaterialConfig
-from rig_model.hertz import curvature_sums, effective_modulus, hertz_patch, normal_force
+from rig_model.hertz import MIN_CURVATURE_RATIO, curvature_sums, effective_modulus, hertz_patch, normal_force
 from rig_model.kalker import creep_coefficients
 
 if TYPE_CHECKING:
@@ -60,6 +65,10 @@ DEFAULT_CONTACT_DAMPING = 5.0e3
 #: 6-18 m/s (scaled); the floor only matters when starting from rest, where the creep force then
 #: behaves like a viscous friction f11 / V_min that saturates at mu N.
 DEFAULT_MIN_ROLLING_SPEED = 0.01
+
+#: Implementation of the force evaluation: see the module docstring.
+Backend = Literal["auto", "numba", "numpy"]
+BACKENDS = ("auto", "numba", "numpy")
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,6 +160,58 @@ def _check_inputs(contact: ContactPoint, wheel: BodyMotion, roller: BodyMotion) 
         )
 
 
+_kernel_state: dict[str, tuple[ModuleType, np.ndarray] | None] = {}
+
+
+def _force_kernel(required: bool) -> tuple[ModuleType, np.ndarray] | None:
+    """The compiled kernel module and its constant tables (imported once), or None without numba
+    (a ValueError if ``required``)."""
+    if "kernel" not in _kernel_state:
+        try:
+            from rig_model import contact_kernel
+        except ImportError:
+            _kernel_state["kernel"] = None
+        else:
+            _kernel_state["kernel"] = (contact_kernel, contact_kernel.force_tables())
+    kernel = _kernel_state["kernel"]
+    if kernel is None and required:
+        raise ValueError("contact_wrench: backend 'numba' needs numba, which is not importable")
+    return kernel
+
+
+def _kernel_wrench(
+    kernel: tuple[ModuleType, np.ndarray],
+    contact: ContactPoint,
+    wheel: BodyMotion,
+    roller: BodyMotion,
+    material: MaterialConfig,
+    mu: float,
+    damping: float,
+    min_rolling_speed: float,
+) -> ContactWrench | None:
+    """:func:`contact_wrench` by the compiled kernel; None when the data need the reference path
+    (not float arrays of size 3, non-finite values, Hertz/Kalker out of range: it raises the
+    error)."""
+    k, tables = kernel
+    nu = material.poisson_ratio
+    try:
+        kw, kr = contact.curvature_wheel, contact.curvature_roller
+        out = k.wrench(
+            contact.p_wheel, contact.p_roller, contact.normal, contact.tangent_long, contact.tangent_lat,
+            wheel.origin, wheel.velocity, wheel.angular_velocity,
+            roller.origin, roller.velocity, roller.angular_velocity,
+            contact.penetration, kw[0], kw[1], kr[0], kr[1], mu, damping, min_rolling_speed,
+            effective_modulus(material.youngs_modulus, nu), material.shear_modulus, nu,
+            tables, MIN_CURVATURE_RATIO,
+        )  # fmt: skip
+    except (AttributeError, TypeError, IndexError):  # not float64 arrays / 2-tuples
+        return None
+    v = out.tolist()
+    if v[21] != k.WRENCH_OK:
+        return None
+    return ContactWrench(out[0:3], out[3:6], out[6:9], *v[9:18], out[18:21])
+
+
 def contact_wrench(
     contact: ContactPoint,
     wheel_motion: BodyMotion,
@@ -159,12 +220,14 @@ def contact_wrench(
     mu: float,
     damping: float = DEFAULT_CONTACT_DAMPING,
     min_rolling_speed: float = DEFAULT_MIN_ROLLING_SPEED,
+    backend: Backend = "auto",
 ) -> ContactWrench:
     """Force and moments of one wheel-roller contact, eqs. (13)-(15) (see module docstring).
 
     ``mu`` [-] is the friction coefficient (saturation ``T_s = mu N``), ``damping`` k_v [N s/m]
     of eq. (13), ``min_rolling_speed`` V_min [m/s] the floor of the creepage denominator.
-    A contact without overlap (``penetration >= 0``) gives a zero wrench.
+    A contact without overlap (``penetration >= 0``) gives a zero wrench. ``backend``:
+    ``"auto"`` (compiled kernel when numba is importable), ``"numba"`` or ``"numpy"``.
     Raises ValueError for negative/non-finite ``mu``, ``damping``, ``min_rolling_speed`` and for
     non-finite motion or contact data.
     """
@@ -176,6 +239,16 @@ def contact_wrench(
         raise ValueError(
             f"contact_wrench: min_rolling_speed must be finite and > 0 m/s, got {min_rolling_speed!r}"
         )
+    if backend != "numpy":
+        if backend not in BACKENDS:
+            raise ValueError(f"contact_wrench: backend must be one of {BACKENDS}, got {backend!r}")
+        kernel = _force_kernel(backend == "numba")
+        if kernel is not None:
+            result = _kernel_wrench(
+                kernel, contact, wheel_motion, roller_motion, material, mu, damping, min_rolling_speed
+            )
+            if result is not None:
+                return result
     try:
         pwx, pwy, pwz = contact.p_wheel.tolist()
         prx, pry, prz = contact.p_roller.tolist()
@@ -293,10 +366,11 @@ def pair_wrench(
     mu: float,
     damping: float = DEFAULT_CONTACT_DAMPING,
     min_rolling_speed: float = DEFAULT_MIN_ROLLING_SPEED,
+    backend: Backend = "auto",
 ) -> PairWrench:
     """:func:`contact_wrench` of every contact of one wheel-roller pair and their sum."""
     wrenches = tuple(
-        contact_wrench(c, wheel_motion, roller_motion, material, mu, damping, min_rolling_speed)
+        contact_wrench(c, wheel_motion, roller_motion, material, mu, damping, min_rolling_speed, backend)
         for c in contacts
     )
     force = np.zeros(3)

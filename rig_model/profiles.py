@@ -21,6 +21,9 @@ wheelset centre; use :class:`Mirrored` for a wheel whose ``y`` axis points to th
 
 Every profile evaluates all three derivatives in one pass with :meth:`Profile.eval`
 (vectorised over numpy arrays; a few hundred points cost a few tens of microseconds).
+:meth:`Profile.kernel_data` exposes the same function as plain arrays (:class:`KernelData`) for
+the compiled contact kernels of :mod:`rig_model.contact_kernel`; a profile without it (a user
+subclass) is evaluated by the numpy path only.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from abc import ABC, abstractmethod
 from bisect import bisect_right
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline, PPoly, make_splrep
@@ -56,6 +59,35 @@ class ProfileError(ConfigError):
 
 FloatArray = np.ndarray
 
+#: Kind codes of :class:`KernelData` (one compiled evaluator handles all of them).
+KIND_CYLINDER, KIND_CONE, KIND_CROWN, KIND_TABULATED = 0, 1, 2, 3
+
+
+class KernelData(NamedTuple):
+    """A profile as plain arrays: ``w(y) = f(u)``, ``w'(y) = scale f'(u)``, ``w''(y) = f''(u)``
+    with ``u = scale * y + offset`` (``scale = -1`` for :class:`Mirrored`, ``offset`` from
+    :class:`Shifted`) and ``f`` of kind ``kind``:
+
+    * ``KIND_CYLINDER``: ``params = (radius,)``; ``KIND_CONE``: ``(radius, conicity)``;
+      ``KIND_CROWN``: ``(radius, crown_radius)``; ``x0``, ``breaks``, ``coef`` empty.
+    * ``KIND_TABULATED``: the spline's piecewise polynomial: interval starts ``x0`` (n,), interior
+      breakpoints ``breaks`` (n-1,), Horner rows ``coef`` (7, n) = ``c3 c2 c1 c0 3c3 2c2 6c3``
+      (scipy ``PPoly.c`` plus the derivative factors); interval of ``u`` by ``bisect_right``.
+    """
+
+    kind: int
+    params: FloatArray
+    x0: FloatArray
+    breaks: FloatArray
+    coef: FloatArray
+    scale: float
+    offset: float
+
+
+def _analytic_kernel_data(kind: int, *params: float) -> KernelData:
+    empty = np.zeros(0)
+    return KernelData(kind, np.array(params, dtype=float), empty, empty, np.zeros((7, 0)), 1.0, 0.0)
+
 
 class Profile(ABC):
     """Generating function ``w(y)`` of a surface of revolution on ``[y_min, y_max]`` [m]."""
@@ -71,6 +103,10 @@ class Profile(ABC):
         """``(w, w', w'')`` at one point as Python floats (fast path for scalar root refinement)."""
         w, dw, d2w = self.eval(np.array(float(y)))
         return float(w), float(dw), float(d2w)
+
+    def kernel_data(self) -> KernelData | None:
+        """The profile as arrays for the compiled kernels, or None (numpy evaluation only)."""
+        return None
 
     def w(self, y: FloatArray | float) -> FloatArray:
         """Radius [m]."""
@@ -109,6 +145,9 @@ class Cylinder(Profile):
     def eval_scalar(self, y: float) -> tuple[float, float, float]:
         return self.radius, 0.0, 0.0
 
+    def kernel_data(self) -> KernelData:
+        return _analytic_kernel_data(KIND_CYLINDER, self.radius)
+
 
 class Cone(Profile):
     """``w(y) = radius - conicity * y``.
@@ -138,6 +177,9 @@ class Cone(Profile):
 
     def eval_scalar(self, y: float) -> tuple[float, float, float]:
         return self.radius - self.conicity * y, -self.conicity, 0.0
+
+    def kernel_data(self) -> KernelData:
+        return _analytic_kernel_data(KIND_CONE, self.radius, self.conicity)
 
 
 class CircularCrown(Profile):
@@ -178,6 +220,9 @@ class CircularCrown(Profile):
         rho = self.crown_radius
         root = math.sqrt(rho * rho - y * y)
         return self.radius - rho + root, -y / root, -(rho * rho) / (root * root * root)
+
+    def kernel_data(self) -> KernelData:
+        return _analytic_kernel_data(KIND_CROWN, self.radius, self.crown_radius)
 
 
 class TabulatedProfile(Profile):
@@ -243,6 +288,9 @@ class TabulatedProfile(Profile):
         t = y - x0
         return ((c3 * t + c2) * t + c1) * t + c0, (c3x3 * t + c2x2) * t + c1, c3x6 * t + c2x2
 
+    def kernel_data(self) -> KernelData:
+        return KernelData(KIND_TABULATED, np.zeros(0), self._x0, self._breaks, self._coef, 1.0, 0.0)
+
     @classmethod
     def from_file(
         cls,
@@ -292,6 +340,13 @@ class Mirrored(Profile):
         w, dw, d2w = self.profile.eval_scalar(-y)
         return w, -dw, d2w
 
+    def kernel_data(self) -> KernelData | None:
+        inner = self.profile.kernel_data()
+        if inner is None:
+            return None
+        # w(-y): u = scale_in * (-y) + offset_in
+        return inner._replace(scale=-inner.scale)
+
 
 class Shifted(Profile):
     """``w(y - offset)``: the profile moved laterally by ``offset`` [m]."""
@@ -305,6 +360,13 @@ class Shifted(Profile):
 
     def eval_scalar(self, y: float) -> tuple[float, float, float]:
         return self.profile.eval_scalar(y - self.offset)
+
+    def kernel_data(self) -> KernelData | None:
+        inner = self.profile.kernel_data()
+        if inner is None:
+            return None
+        # w(y - offset): u = scale_in * (y - offset) + offset_in
+        return inner._replace(offset=inner.offset - inner.scale * self.offset)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,0 +1,741 @@
+"""Compiled (numba) kernels of the wheel-roller contact: detection (paper eqs (1)-(12)) and
+forces (eqs (13)-(15)).
+
+Detection (:func:`detect`): the same algorithm as the numpy reference path of
+:class:`rig_model.contact.ContactDetector` (read its module docstring for the derivation), the
+exact evaluations operation by operation: the grid scan of ``F(y_w)`` on both branches of eq (9)
+and every roller piece (roller tables interpolated, clamped at the piece ends), the sign-change
+brackets (cut at a piece end), the near-double-root search (successive parabolic
+interpolation), the safeguarded secant refinement with the gap pruning, the Newton inversion of
+the roller, the acceptance tests (``|F|``, inside the piece, parallelism of the normals and of
+the distance vector, indentation, convexity) and the merging of duplicate roots. The tolerances
+are the constants of :mod:`rig_model.contact`. Only the grid values of ``F`` (which bracket the
+roots and start the secant) are computed in an equivalent cheaper form (one division per grid
+point, branch-free), equal to rounding.
+
+Forces (:func:`wrench`): :func:`rig_model.contact_forces.contact_wrench` operation by operation
+(creepages, Hertz patch from the spline of :mod:`rig_model.hertz`, Kalker's coefficients from the
+table of :mod:`rig_model.kalker`, Shen-Hedrick-Elkins saturation); data it cannot take make the
+caller fall back to the reference path, which raises the error.
+
+Data layout (flat float64 arrays, so that a call passes few arguments):
+
+* profile (:func:`pack_profile` of a :class:`rig_model.profiles.KernelData`):
+  ``[kind, scale, offset, p0, p1, n, x0 (n), breaks (n - 1), coef (7 n, row-major)]``;
+* roller pieces (:func:`pack_pieces`): ``[count, then per piece: curved, m, key (m), y (m),
+  g (m), start (m)]`` (the tables of ``rig_model.contact._RollerPiece`` and a bucket lookup);
+* wheel grid: ``(4, n)`` rows ``y_w, w, w w', y_w + w w'``;
+* pose inside the kernels: ``R`` row-major then ``O`` (12 values).
+
+:func:`detect` returns one row per accepted contact (columns ``COL_*``), in the order the
+reference path finds them (before its sort by ``y_w``). All kernels are ``@njit(cache=True)``:
+the first call in a fresh environment compiles them (~25 s on the 2-core CI machine, see
+``benchmarks/contact.py --cold-jit``), later processes load the cache from ``__pycache__``
+(under a second).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import float64, literal_unroll, njit
+
+from rig_model.contact import (
+    DISTANCE_TOL,
+    F_TOL,
+    MERGE_DISTANCE,
+    NEWTON_YR_TOL,
+    NORMAL_TOL,
+    PRUNE_STEPS,
+    ROOT_MAXITER,
+    ROOT_XTOL,
+    TANGENCY_MAXITER,
+    TANGENCY_RATIO,
+)
+from rig_model.profiles import KIND_CONE, KIND_CROWN, KIND_CYLINDER, KernelData
+
+#: Columns of a contact row returned by :func:`detect` (roller frame, see ContactPoint).
+COL_P_WHEEL, COL_P_ROLLER, COL_NORMAL, COL_TANGENT_LONG, COL_TANGENT_LAT = 0, 3, 6, 9, 12
+COL_PENETRATION, COL_X_W, COL_Y_W, COL_X_R, COL_Y_R = 15, 16, 17, 18, 19
+COL_CURVATURE_WHEEL, COL_CURVATURE_ROLLER = 20, 22
+N_COLS = 24
+
+_HEAD = 6  # kind, scale, offset, p0, p1, n
+Arr = np.ndarray
+
+
+def pack_profile(data: KernelData) -> np.ndarray:
+    """Flat array of a profile for :func:`profile_eval` (layout in the module docstring)."""
+    params = np.zeros(2)
+    params[: data.params.size] = data.params
+    n = data.x0.size
+    head = [float(data.kind), float(data.scale), float(data.offset), params[0], params[1], float(n)]
+    return np.ascontiguousarray(np.concatenate([head, data.x0, data.breaks, np.asarray(data.coef).ravel()]))
+
+
+def pack_pieces(pieces: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Flat array of the roller pieces ``(curved, key, y_tab, g_tab)`` for :func:`detect`, each
+    with its interval lookup for :func:`_interp` (``m`` buckets)."""
+    parts: list[np.ndarray] = [np.array([float(len(pieces))])]
+    for curved, key, y_tab, g_tab in pieces:
+        m = key.size
+        lower = key[0] + (key[-1] - key[0]) * np.arange(m) / m
+        start = np.clip(np.searchsorted(key, lower, side="right") - 1, 0, m - 2).astype(float)
+        parts += [np.array([1.0 if curved else 0.0, float(m)]), key, y_tab, g_tab, start]
+    return np.ascontiguousarray(np.concatenate(parts))
+
+
+@njit(cache=True, error_model="numpy")
+def profile_eval(prof: np.ndarray, y: float) -> tuple[float, float, float]:
+    """``(w, w', w'')`` at ``y`` of a packed profile (``Profile.eval_scalar``)."""
+    kind = int(prof[0])
+    scale = prof[1]
+    u = scale * y + prof[2]
+    if kind == KIND_CYLINDER:
+        return prof[3], 0.0, 0.0
+    if kind == KIND_CONE:
+        return prof[3] - prof[4] * u, -prof[4] * scale, 0.0
+    if kind == KIND_CROWN:
+        rho = prof[4]
+        root = math.sqrt(rho * rho - u * u)
+        return prof[3] - rho + root, (-u / root) * scale, -(rho * rho) / (root * root * root)
+    n = int(prof[5])
+    i_br = _HEAD + n
+    lo, hi = 0, n - 1  # bisect_right on the interior breakpoints
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if u < prof[i_br + mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i_c = i_br + n - 1 + lo
+    t = u - prof[_HEAD + lo]
+    c3, c2, c1, c0 = prof[i_c], prof[i_c + n], prof[i_c + 2 * n], prof[i_c + 3 * n]
+    c3x3, c2x2, c3x6 = prof[i_c + 4 * n], prof[i_c + 5 * n], prof[i_c + 6 * n]
+    return ((c3 * t + c2) * t + c1) * t + c0, ((c3x3 * t + c2x2) * t + c1) * scale, c3x6 * t + c2x2
+
+
+@njit(cache=True, error_model="numpy")
+def _bisect_right(a: np.ndarray, x: float) -> int:
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit(cache=True, error_model="numpy")
+def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, out: np.ndarray) -> None:
+    """``out = np.interp(x, xp, fp)`` (same formula and end clamping; NaN stays NaN). The
+    interval is found from ``start`` (:func:`pack_pieces`: for ``nb`` equal buckets of
+    ``[xp[0], xp[-1]]``, the last table index at or below each bucket's lower end)."""
+    m = xp.size
+    nb = start.size
+    inv_dk = nb / (xp[m - 1] - xp[0])
+    for i in range(x.size):
+        v = x[i]
+        if v != v:  # NaN
+            out[i] = v
+            continue
+        if v < xp[0]:
+            out[i] = fp[0]
+            continue
+        if v >= xp[m - 1]:
+            out[i] = fp[m - 1]
+            continue
+        j = int(start[min(int((v - xp[0]) * inv_dk), nb - 1)])
+        while j > 0 and xp[j] > v:  # rounding of the bucket index
+            j -= 1
+        while xp[j + 1] <= v:
+            j += 1
+        # now xp[j] <= v < xp[j + 1]
+        if xp[j] == v:
+            out[i] = fp[j]
+            continue
+        slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+        res = slope * (v - xp[j]) + fp[j]
+        if res != res:  # NaN, as numpy: try from the other end
+            res = slope * (v - xp[j + 1]) + fp[j + 1]
+            if res != res and fp[j] == fp[j + 1]:
+                res = fp[j]
+        out[i] = res
+
+
+@njit(cache=True, error_model="numpy")
+def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple:
+    """Wheel normal line at ``y_w`` on branch ``sg`` (``ContactDetector._line``); ok False: None.
+
+    Returns ``(ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp)``."""
+    nan = math.nan
+    r11, r12, r13, r21, r22, r23 = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
+    r31, r32, r33, gx, gy, gz = pose[6], pose[7], pose[8], pose[9], pose[10], pose[11]
+    w, wp, wpp = profile_eval(wheel, yw)
+    ww = w * wp
+    a = yw + ww
+    qx, qy, qz = gx + r12 * a, gy + r22 * a, gz + r32 * a
+    b = qx * r33 - qz * r13
+    c = qx * r31 - qz * r11
+    rho = math.hypot(b, c)
+    if rho == 0.0:
+        return False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
+    c0 = -ww * (qx * r32 - qz * r12) / (w * rho)
+    if not (c0 >= -1.0 and c0 <= 1.0):  # also NaN
+        return False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
+    sa = sg * math.sqrt(1.0 - c0 * c0)
+    xw = w * (sa * b - c0 * c) / rho
+    s = w * (c0 * b + sa * c) / rho
+    nx = r11 * xw - r12 * ww - r13 * s
+    ny = r21 * xw - r22 * ww - r23 * s
+    nz = r31 * xw - r32 * ww - r33 * s
+    if s <= 0.0 or nz >= 0.0:
+        return False, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
+    h = math.sqrt(nx * nx + nz * nz)
+    return True, xw, s, nx, ny, nz, h, ny / h, qy - qz * ny / nz, qx, qz, w, wp, wpp
+
+
+@njit(cache=True, error_model="numpy")
+def _roller_at(
+    roller: np.ndarray, curved: bool, keys: np.ndarray, ys: np.ndarray, slope: float, y_axis: float
+) -> tuple[float, float, bool]:
+    """Exact ``(y_r, F, inside)`` on a roller piece (``ContactDetector._roller_at``)."""
+    key = slope if curved else y_axis
+    j = _bisect_right(keys, key)
+    inside = 0 < j < keys.size
+    if not inside:
+        yr = ys[0] if j == 0 else ys[ys.size - 1]
+        r, rp, _ = profile_eval(roller, yr)
+        return yr, (y_axis - (yr + r * rp) if curved else slope - rp), False
+    k0, k1 = keys[j - 1], keys[j]
+    yr = ys[j - 1] + (key - k0) * (ys[j] - ys[j - 1]) / (k1 - k0)
+    g = dg = rp = rpp = step = 0.0
+    for _ in range(8):  # Newton: r'(y_r) = S (curved) or g(y_r) = y_r + r r' = Y (straight)
+        r, rp, rpp = profile_eval(roller, yr)
+        g, dg = yr + r * rp, 1.0 + rp * rp + r * rpp
+        step = (rp - slope) / rpp if curved else (g - y_axis) / dg
+        yr -= step
+        if abs(step) < NEWTON_YR_TOL:
+            break
+    f = y_axis - (g - dg * step) if curved else slope - (rp - rpp * step)
+    return yr, f, inside
+
+
+@njit(cache=True, error_model="numpy")
+def _eval(
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, yw: float, sg: float, pose: Arr
+) -> tuple:
+    """Exact evaluation at ``y_w`` (``ContactDetector._eval``): the line of :func:`_line`
+    followed by ``(y_r, F, inside)``; ``ok`` False where there is no line."""
+    ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp = _line(wheel, yw, sg, pose)
+    if not ok:
+        return ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp, math.nan, math.nan, False
+    yr, f, inside = _roller_at(roller, curved, keys, ys, slope, y_axis)
+    return ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp, yr, f, inside
+
+
+@njit(cache=True, error_model="numpy")
+def _f(
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, yw: float, sg: float, pose: Arr
+) -> tuple[bool, float]:
+    st = _eval(wheel, roller, curved, keys, ys, yw, sg, pose)
+    return st[0], st[15]
+
+
+@njit(cache=True, error_model="numpy")
+def _refine(
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
+) -> tuple:  # fmt: skip
+    """Safeguarded secant on ``[lo, hi]`` (``ContactDetector._refine``); returns
+    ``(ok, y_w, state of _eval)``."""
+    x0, f0 = (lo, flo) if abs(flo) < abs(fhi) else (hi, fhi)
+    x1 = lo - flo * (hi - lo) / (fhi - flo) if fhi != flo else lo
+    st = _eval(wheel, roller, curved, keys, ys, x1, sg, pose)
+    if not st[0]:
+        return False, x1, st
+    nx, ny, nz, h, qx, qz, yr, f1 = st[3], st[4], st[5], st[6], st[9], st[10], st[14], st[15]
+    gap = (math.hypot(qx + nx, qz + nz) - profile_eval(roller, yr)[0]) * math.sqrt(h * h + ny * ny) / h
+    if gap > prune_gap:
+        return False, x1, st
+    for _ in range(ROOT_MAXITER):
+        if f1 == 0.0:
+            return True, x1, st
+        if (f1 < 0.0) == (flo < 0.0):
+            lo, flo = x1, f1
+        else:
+            hi, fhi = x1, f1
+        x2 = x1 - f1 * (x1 - x0) / (f1 - f0) if f1 != f0 else 0.5 * (lo + hi)
+        if not (lo < x2 and x2 < hi):
+            x2 = lo - flo * (hi - lo) / (fhi - flo)  # regula falsi inside the bracket
+            if not (lo < x2 and x2 < hi):
+                x2 = 0.5 * (lo + hi)
+        if abs(x2 - x1) < ROOT_XTOL or hi - lo < ROOT_XTOL:
+            return True, x1, st
+        x0, f0, x1 = x1, f1, x2
+        st = _eval(wheel, roller, curved, keys, ys, x1, sg, pose)
+        if not st[0]:
+            return False, x1, st
+        f1 = st[15]
+    return False, x1, st
+
+
+@njit(cache=True, error_model="numpy")
+def _contact(roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: float, out_row: Arr) -> bool:
+    """Coordinates and acceptance conditions at a refined root (``ContactDetector._contact``);
+    fills ``out_row`` (columns ``COL_*``) and returns True if accepted."""
+    xw, nx, ny, nz, h = st[1], st[3], st[4], st[5], st[6]
+    qx, qz, w, wp, wpp, yr, f, inside = st[9], st[10], st[11], st[12], st[13], st[14], st[15], st[16]
+    if abs(f) > F_TOL or not inside:
+        return False
+    r, rp, rpp = profile_eval(roller, yr)
+    gy, r22 = pose[10], pose[4]
+    pwx = qx + nx
+    pwy = gy + r22 * (yw + w * wp) + ny
+    pwz = qz + nz
+    xr, zr = -r * nx / h, -r * nz / h
+    nr_norm = r * math.sqrt(1.0 + rp * rp)
+    nrx, nry, nrz = xr / nr_norm, -r * rp / nr_norm, zr / nr_norm
+    n_len = math.sqrt(h * h + ny * ny)
+    dx, dy, dz = pwx - xr, pwy - yr, pwz - zr
+    pen = dx * nrx + dy * nry + dz * nrz
+    normal_err = math.sqrt((nrx + nx / n_len) ** 2 + (nry + ny / n_len) ** 2 + (nrz + nz / n_len) ** 2)
+    dist_err = math.sqrt((dx - pen * nrx) ** 2 + (dy - pen * nry) ** 2 + (dz - pen * nrz) ** 2)
+    if normal_err > NORMAL_TOL or dist_err > DISTANCE_TOL:
+        return False  # analytic condition 3: not a true solution of the parallelism conditions
+    if not pen < max_penetration:
+        return False  # indentation condition
+    kw0, kw1 = 1.0 / (w * math.sqrt(1.0 + wp * wp)), -wpp / (1.0 + wp * wp) ** 1.5
+    kr0, kr1 = 1.0 / (r * math.sqrt(1.0 + rp * rp)), -rpp / (1.0 + rp * rp) ** 1.5
+    if not (kw0 + kr0 > 0.0 and kw1 + kr1 > 0.0):
+        return False  # convexity condition
+    t_len = math.hypot(xr, zr)
+    tl0, tl1, tl2 = zr / t_len, 0.0, -xr / t_len
+    out_row[0], out_row[1], out_row[2] = pwx, pwy, pwz
+    out_row[3], out_row[4], out_row[5] = xr, yr, zr
+    out_row[6], out_row[7], out_row[8] = nrx, nry, nrz
+    out_row[9], out_row[10], out_row[11] = tl0, tl1, tl2
+    out_row[12] = nry * tl2 - nrz * tl1
+    out_row[13] = nrz * tl0 - nrx * tl2
+    out_row[14] = nrx * tl1 - nry * tl0
+    out_row[15], out_row[16], out_row[17], out_row[18], out_row[19] = pen, xw, yw, xr, yr
+    out_row[20], out_row[21], out_row[22], out_row[23] = kw0, kw1, kr0, kr1
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _split_tangency(
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    a: float, b: float, c: float, fa: float, fb: float, fc: float, sg: float, pose: Arr,
+) -> tuple[bool, float, float]:  # fmt: skip
+    """Extremum of ``F`` near grid point ``b`` (``ContactDetector._split_tangency``); returns
+    ``(found, x, f(x))``: if found, the brackets are ``[a, x]`` and ``[x, c]``."""
+    a0, c0 = a, c
+    for _ in range(TANGENCY_MAXITER):
+        den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
+        if den == 0.0:
+            return False, 0.0, 0.0
+        x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / den
+        if not (a0 < x and x < c0):
+            return False, 0.0, 0.0
+        ok, fx = _f(wheel, roller, curved, keys, ys, x, sg, pose)
+        if not ok:
+            return False, 0.0, 0.0
+        if (fx < 0.0) != (fb < 0.0) or fx == 0.0:
+            return True, x, fx
+        if abs(x - b) < 1e-12:
+            return False, 0.0, 0.0
+        if abs(fx) < abs(fb):  # x is nearer the extremum: keep the three best points
+            if x < b:
+                c, fc = b, fb
+            else:
+                a, fa = b, fb
+            b, fb = x, fx
+        elif x < b:
+            a, fa = x, fx
+        else:
+            c, fc = x, fx
+    return False, 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _add(
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
+    max_pen: float, found: Arr, n_found: int,
+) -> tuple[Arr, int]:  # fmt: skip
+    """Refine one bracket, test the contact and append it to ``found`` unless a duplicate
+    (``MERGE_DISTANCE``); returns ``(found, n_found)`` (``found`` grows by doubling)."""
+    ok, yw, st = _refine(wheel, roller, curved, keys, ys, lo, hi, flo, fhi, sg, pose, prune_gap)
+    if not ok:
+        return found, n_found
+    if n_found == found.shape[0]:
+        bigger = np.empty((2 * found.shape[0], found.shape[1]))
+        bigger[:n_found] = found
+        found = bigger
+    row = found[n_found]
+    if not _contact(roller, yw, st, pose, max_pen, row):
+        return found, n_found
+    for q in range(n_found):
+        d = math.sqrt((row[0] - found[q, 0]) ** 2 + (row[1] - found[q, 1]) ** 2 + (row[2] - found[q, 2]) ** 2)
+        if d < MERGE_DISTANCE:
+            return found, n_found  # multiplicity > 1: one contact
+    return found, n_found + 1
+
+
+@njit(cache=True, error_model="numpy")
+def detect(
+    R: np.ndarray,  # noqa: N803 (the paper's R)
+    O: np.ndarray,  # noqa: E741, N803 (the paper's O)
+    wheel: np.ndarray,
+    roller: np.ndarray,
+    grid: np.ndarray,
+    pieces: np.ndarray,
+    max_penetration: float,
+) -> np.ndarray:
+    """All accepted contacts for the pose ``R`` (3, 3), ``O`` (3,) (``ContactDetector.detect``
+    before its sort): rows of ``N_COLS`` values (``COL_*``), in the order in which the reference
+    path finds them."""
+    pose = np.empty(12)
+    for i in range(3):
+        for j in range(3):
+            pose[3 * i + j] = R[i, j]
+        pose[9 + i] = O[i]
+    r11, r12, r13, r21, r22, r23 = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
+    r31, r32, r33, gx, gy, gz = pose[6], pose[7], pose[8], pose[9], pose[10], pose[11]
+    y, w_g, ww_g, a_g = grid[0], grid[1], grid[2], grid[3]
+    n = y.size
+    prune_gap = max_penetration + PRUNE_STEPS * (y[1] - y[0])
+    # grid scan, piece-independent part (ContactDetector.scan): slope S and axis point Y, (2, n);
+    # NaN where the branch is not real or not a lower-half contact (there F is NaN for every
+    # piece, so Y is not needed either). Grid values only bracket the roots: they are computed
+    # with one division per point (1/rho), equal to the reference scan to rounding.
+    slope = np.empty((2, n))
+    y_axis = np.empty((2, n))
+    b0, b1 = gx * r33 - gz * r13, r12 * r33 - r32 * r13
+    c0_, c1 = gx * r31 - gz * r11, r12 * r31 - r32 * r11
+    d0 = gz * r12 - gx * r32
+    nan = math.nan
+    for k in range(n):  # branch-free (selects), so that the compiler can vectorise it
+        a, ww, w = a_g[k], ww_g[k], w_g[k]
+        b = b0 + b1 * a
+        c = c0_ + c1 * a
+        inv_rho = 1.0 / math.sqrt(b * b + c * c)
+        c0 = d0 * (ww / w) * inv_rho  # cos(t + phi) = -D / (w rho), eq (9)
+        sa = math.sqrt(1.0 - c0 * c0)  # NaN: no real x_w (analytic condition)
+        kk = w * inv_rho
+        qy = gy + r22 * a
+        qz = gz + r32 * a
+        for bi in range(2):
+            sg_sa = sa if bi == 0 else -sa
+            xw = kk * (sg_sa * b - c0 * c)
+            s = kk * (c0 * b + sg_sa * c)
+            nx = r11 * xw - r12 * ww - r13 * s
+            ny = r21 * xw - r22 * ww - r23 * s
+            nz = r31 * xw - r32 * ww - r33 * s
+            valid = s > 0.0 and nz < 0.0  # False for NaN too
+            y_axis[bi, k] = qy - qz * ny / nz if valid else nan
+            slope[bi, k] = ny / math.sqrt(nx * nx + nz * nz) if valid else nan
+    found = np.empty((4, N_COLS))
+    n_found = 0
+    f = np.empty((2, n))
+    inside = np.empty((2, n), dtype=np.bool_)
+    key = np.empty((2, n))
+    g = np.empty(n)
+    cand = np.empty(2 * n, dtype=np.int64)
+    o = 1
+    for _ in range(int(pieces[0])):
+        curved = pieces[o] != 0.0
+        m = int(pieces[o + 1])
+        keys = pieces[o + 2 : o + 2 + m]
+        ys = pieces[o + 2 + m : o + 2 + 2 * m]
+        gtab = pieces[o + 2 + 2 * m : o + 2 + 3 * m]
+        start = pieces[o + 2 + 3 * m : o + 2 + 4 * m]
+        o += 2 + 4 * m
+        k_first, k_last = keys[0], keys[m - 1]
+        for bi in range(2):
+            key[bi] = slope[bi] if curved else y_axis[bi]
+            _interp(key[bi], keys, gtab, start, g)  # clamped at the piece ends
+            for k in range(n):
+                f[bi, k] = y_axis[bi, k] - g[k] if curved else slope[bi, k] - g[k]
+                inside[bi, k] = key[bi, k] >= k_first and key[bi, k] <= k_last
+        # sign changes (NaN: none); across a piece end only the inside part counts. Candidates
+        # are collected by a tight loop first, then processed in the reference order.
+        n_cand = 0
+        for bi in range(2):
+            for k in range(n - 1):
+                if f[bi, k] * f[bi, k + 1] <= 0.0 and (inside[bi, k] or inside[bi, k + 1]):
+                    cand[n_cand] = bi * n + k
+                    n_cand += 1
+        for q in range(n_cand):
+            bi, k = divmod(cand[q], n)
+            sg = 1.0 if bi == 0 else -1.0
+            lo, hi, flo, fhi = y[k], y[k + 1], f[bi, k], f[bi, k + 1]
+            if inside[bi, k] != inside[bi, k + 1]:  # ContactDetector._inside_part
+                key_lo, key_hi = key[bi, k], key[bi, k + 1]
+                inside_lo = k_first <= key_lo and key_lo <= k_last
+                key_in, key_out = (key_lo, key_hi) if inside_lo else (key_hi, key_lo)
+                key_end = k_first if key_out < k_first else k_last
+                y_in, y_out, f_in = (lo, hi, flo) if inside_lo else (hi, lo, fhi)
+                y_end = y_in + (key_end - key_in) / (key_out - key_in) * (y_out - y_in)
+                ok, f_end = _f(wheel, roller, curved, keys, ys, y_end, sg, pose)
+                if ok:
+                    if f_end != 0.0 and (f_end < 0.0) == (f_in < 0.0):
+                        continue
+                    if inside_lo:
+                        lo, hi, flo, fhi = y_in, y_end, f_in, f_end
+                    else:
+                        lo, hi, flo, fhi = y_end, y_in, f_end, f_in
+            found, n_found = _add(
+                wheel, roller, curved, keys, ys, lo, hi, flo, fhi, sg, pose, prune_gap,
+                max_penetration, found, n_found,
+            )  # fmt: skip
+        # near-tangent roots: a grid minimum of |F| far below its variation there
+        n_cand = 0
+        for bi in range(2):
+            for k in range(n - 2):
+                fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
+                d0, d1 = fm - fa, fc - fm
+                near = fm * d0 < 0.0 and fm * d1 >= 0.0 and inside[bi, k + 1]
+                if near and abs(fm) < TANGENCY_RATIO * (abs(d0) + abs(d1)):
+                    cand[n_cand] = bi * n + k
+                    n_cand += 1
+        for q in range(n_cand):
+            bi, k = divmod(cand[q], n)
+            sg = 1.0 if bi == 0 else -1.0
+            fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
+            split, x, fx = _split_tangency(
+                wheel, roller, curved, keys, ys, y[k], y[k + 1], y[k + 2], fa, fm, fc, sg, pose
+            )
+            if split:
+                found, n_found = _add(
+                    wheel, roller, curved, keys, ys, y[k], x, fa, fx, sg, pose, prune_gap,
+                    max_penetration, found, n_found,
+                )  # fmt: skip
+                found, n_found = _add(
+                    wheel, roller, curved, keys, ys, x, y[k + 2], fx, fc, sg, pose, prune_gap,
+                    max_penetration, found, n_found,
+                )  # fmt: skip
+    return found[:n_found].copy()
+
+
+# ---------------------------------------------------------------------------------------------
+# Contact forces (paper eqs. (13)-(15); rig_model.contact_forces.contact_wrench)
+# ---------------------------------------------------------------------------------------------
+
+#: Output of :func:`wrench`: ``force_on_wheel (3), moment_on_wheel (3), moment_on_roller (3),
+#: N, Tx, Ty, M_sp, xi, eta, phi, a, b, point (3)``, then a status: 0 ok, 1 non-finite input,
+#: 2 Hertz or Kalker input out of range, 3 a vector not of size 3 (the caller then runs the
+#: reference path, which raises its error).
+N_WRENCH_OUT = 22
+WRENCH_OK, WRENCH_NOT_FINITE, WRENCH_OUT_OF_RANGE, WRENCH_BAD_SHAPE = 0, 1, 2, 3
+
+
+def force_tables() -> np.ndarray:
+    """Constant tables of :func:`wrench`: ``[t0, 1/h, h, n, hertz (12 n), kalker (2 x 10 x 12)]``:
+    the Hertz shape spline of :mod:`rig_model.hertz` (``_log_shape``) and Kalker's table halves
+    of :mod:`rig_model.kalker` (a <= b, a >= b)."""
+    from rig_model import hertz, kalker
+
+    head = [hertz._T0, hertz._INV_H, hertz._H, float(len(hertz._COEFFS))]
+    halves = np.asarray((kalker._HALF_A_LT_B, kalker._HALF_A_GT_B), dtype=float)
+    return np.ascontiguousarray(np.concatenate([head, np.asarray(hertz._COEFFS).ravel(), halves.ravel()]))
+
+
+@njit(cache=True, error_model="numpy")
+def _kalker_interpolate(
+    tables: np.ndarray, base: int, g: float, w0: float, w1: float, w2: float, k: int
+) -> float:
+    """Coefficient ``k`` (C11, C22, C23, C33) of one table half at ``g`` (``kalker._interpolate``)."""
+    s = g * 10.0 - 1.0
+    i = min(max(int(s), 0), 8)
+    f = s - i
+    e = 1.0 - f
+    lo = base + 12 * i
+    hi = lo + 12
+    return 1.0 / (
+        w0 / (e * tables[lo + k] + f * tables[hi + k])
+        + w1 / (e * tables[lo + 4 + k] + f * tables[hi + 4 + k])
+        + w2 / (e * tables[lo + 8 + k] + f * tables[hi + 8 + k])
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def _kalker(tables: np.ndarray, a_over_b: float, nu: float) -> tuple[float, float, float, float]:
+    """Kalker's ``(C11, C22, C23, C33)`` (``kalker.kalker_coefficients``, without the checks)."""
+    n_hertz = int(tables[3])
+    a_lt_b = a_over_b <= 1.0
+    g = a_over_b if a_lt_b else 1.0 / a_over_b
+    base = 4 + 12 * n_hertz + (0 if a_lt_b else 120)
+    w0 = (nu - 0.25) * (nu - 0.5) * 8.0
+    w1 = -(nu - 0.5) * nu * 16.0
+    w2 = nu * (nu - 0.25) * 8.0
+    if g >= 0.1:
+        return (
+            _kalker_interpolate(tables, base, g, w0, w1, w2, 0),
+            _kalker_interpolate(tables, base, g, w0, w1, w2, 1),
+            _kalker_interpolate(tables, base, g, w0, w1, w2, 2),
+            _kalker_interpolate(tables, base, g, w0, w1, w2, 3),
+        )
+    c33 = _kalker_interpolate(tables, base, 0.1, w0, w1, w2, 3)
+    if a_lt_b:
+        c11 = math.pi**2 / (4.0 * (1.0 - nu))
+        c22 = math.pi**2 / 4.0
+        c23 = math.pi * math.sqrt(g) / (3.0 * (1.0 - nu)) * (1.0 + nu * (math.log(16.0 / g) - 5.0))
+    else:
+        el = math.log(16.0 / g**2)
+        c11 = 2.0 * math.pi / ((el - 2.0 * nu) * g) * (1.0 + (3.0 - math.log(4.0)) / (el - 2.0 * nu))
+        d = (1.0 - nu) * el + 2.0 * nu
+        c22 = 2.0 * math.pi / g * (1.0 + (1.0 - nu) * (3.0 - math.log(4.0)) / d) / d
+        c23 = 2.0 * math.pi / (3.0 * g**1.5 * ((1.0 - nu) * el - 2.0 + 4.0 * nu))
+    return c11, c22, c23, c33
+
+
+_VEC = float64[:]
+_WRENCH_SIGNATURE = float64[::1](*(_VEC,) * 11, *(float64,) * 11, float64[::1], float64)
+
+
+@njit(_WRENCH_SIGNATURE, cache=True, error_model="numpy")
+def wrench(
+    p_wheel: np.ndarray,
+    p_roller: np.ndarray,
+    normal: np.ndarray,
+    tangent_long: np.ndarray,
+    tangent_lat: np.ndarray,
+    wheel_origin: np.ndarray,
+    wheel_velocity: np.ndarray,
+    wheel_omega: np.ndarray,
+    roller_origin: np.ndarray,
+    roller_velocity: np.ndarray,
+    roller_omega: np.ndarray,
+    penetration: float,
+    kw0: float,
+    kw1: float,
+    kr0: float,
+    kr1: float,
+    mu: float,
+    damping: float,
+    min_speed: float,
+    e_star: float,
+    shear: float,
+    nu: float,
+    tables: np.ndarray,
+    min_curvature_ratio: float,
+) -> np.ndarray:
+    """Force and moments of one contact (``contact_forces.contact_wrench`` after its parameter
+    checks): the contact's vectors and the motions (float64 arrays of size 3, roller frame),
+    penetration and curvatures, ``mu, damping, V_min, E*, G, nu``, the tables of
+    :func:`force_tables` and ``hertz.MIN_CURVATURE_RATIO``; returns ``N_WRENCH_OUT`` values."""
+    out = np.zeros(N_WRENCH_OUT)
+    vectors = (
+        p_wheel, p_roller, normal, tangent_long, tangent_lat, wheel_origin, wheel_velocity, wheel_omega,
+        roller_origin, roller_velocity, roller_omega,
+    )  # fmt: skip
+    total = penetration + kw0 + kw1 + kr0 + kr1
+    for v in literal_unroll(vectors):
+        if v.size != 3:
+            out[21] = WRENCH_BAD_SHAPE
+            return out
+        total += v[0] + v[1] + v[2]
+    if not math.isfinite(total):
+        out[21] = WRENCH_NOT_FINITE
+        return out
+    pwx, pwy, pwz = p_wheel[0], p_wheel[1], p_wheel[2]
+    prx, pry, prz = p_roller[0], p_roller[1], p_roller[2]
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    lx, ly, lz = tangent_long[0], tangent_long[1], tangent_long[2]
+    tx, ty, tz = tangent_lat[0], tangent_lat[1], tangent_lat[2]
+    owx, owy, owz = wheel_origin[0], wheel_origin[1], wheel_origin[2]
+    vwx, vwy, vwz = wheel_velocity[0], wheel_velocity[1], wheel_velocity[2]
+    wwx, wwy, wwz = wheel_omega[0], wheel_omega[1], wheel_omega[2]
+    orx, ory, orz = roller_origin[0], roller_origin[1], roller_origin[2]
+    vrx, vry, vrz = roller_velocity[0], roller_velocity[1], roller_velocity[2]
+    wrx, wry, wrz = roller_omega[0], roller_omega[1], roller_omega[2]
+    px, py, pz = 0.5 * (pwx + prx), 0.5 * (pwy + pry), 0.5 * (pwz + prz)
+    out[18], out[19], out[20] = px, py, pz
+    if penetration >= 0.0:
+        return out
+    rwx, rwy, rwz = px - owx, py - owy, pz - owz
+    rrx, rry, rrz = px - orx, py - ory, pz - orz
+    uwx = vwx + wwy * rwz - wwz * rwy
+    uwy = vwy + wwz * rwx - wwx * rwz
+    uwz = vwz + wwx * rwy - wwy * rwx
+    urx = vrx + wry * rrz - wrz * rry
+    ury = vry + wrz * rrx - wrx * rrz
+    urz = vrz + wrx * rry - wry * rrx
+    dvx, dvy, dvz = uwx - urx, uwy - ury, uwz - urz
+    wheel_long = uwx * lx + uwy * ly + uwz * lz
+    roller_long = urx * lx + ury * ly + urz * lz
+    speed = 0.5 * (abs(wheel_long) + abs(roller_long))
+    if speed < min_speed:
+        speed = min_speed
+    xi = (dvx * lx + dvy * ly + dvz * lz) / speed
+    eta = (dvx * tx + dvy * ty + dvz * tz) / speed
+    phi = ((wwx - wrx) * nx + (wwy - wry) * ny + (wwz - wrz) * nz) / speed
+    normal_velocity = dvx * nx + dvy * ny + dvz * nz
+    # normal problem, eq. (13) (hertz.curvature_sums, hertz_patch, normal_force)
+    A, B = 0.5 * (kw0 + kr0), 0.5 * (kw1 + kr1)
+    if not (A > 0.0 and B > 0.0 and math.isfinite(A) and math.isfinite(B)):
+        out[21] = WRENCH_OUT_OF_RANGE
+        return out
+    ratio = A / B if A <= B else B / A
+    if not (min_curvature_ratio <= ratio and ratio <= 1.0):
+        out[21] = WRENCH_OUT_OF_RANGE
+        return out
+    t0, inv_h, h, last = tables[0], tables[1], tables[2], int(tables[3]) - 1
+    s_t = (math.log(ratio) - t0) * inv_h
+    i = min(int(s_t), last)
+    d = (s_t - i) * h
+    c = 4 + 12 * i
+    ln_m = ((tables[c] * d + tables[c + 1]) * d + tables[c + 2]) * d + tables[c + 3]
+    ln_n = ((tables[c + 4] * d + tables[c + 5]) * d + tables[c + 6]) * d + tables[c + 7]
+    ln_kappa = ((tables[c + 8] * d + tables[c + 9]) * d + tables[c + 10]) * d + tables[c + 11]
+    kappa = math.exp(ln_kappa)
+    apb = A + B
+    scale = (0.75 * kappa) ** (1.0 / 3.0) * math.sqrt(-penetration / apb)
+    major = math.exp(ln_m) * scale
+    minor = math.exp(ln_n) * scale
+    a, b = (major, minor) if A <= B else (minor, major)
+    k_h = kappa * e_star / math.sqrt(apb)
+    n_force = k_h * (-penetration) ** 1.5 - damping * normal_velocity
+    if not n_force > 0.0:
+        n_force = 0.0
+    # tangential problem, eqs. (14)-(15) (kalker.creep_coefficients, she_saturation)
+    if not (a > 0.0 and b > 0.0):
+        out[21] = WRENCH_OUT_OF_RANGE
+        return out
+    c11, c22, c23, c33 = _kalker(tables, a / b, nu)
+    c2 = a * b
+    gc2 = shear * c2
+    cc = math.sqrt(c2)
+    f11, f22, f23, f33 = gc2 * c11, gc2 * c22, gc2 * cc * c23, gc2 * c2 * c33
+    lat_dot_n_x_long = tx * (ny * lz - nz * ly) + ty * (nz * lx - nx * lz) + tz * (nx * ly - ny * lx)
+    sgn = -1.0 if (wheel_long + roller_long > 0.0) == (lat_dot_n_x_long > 0.0) else 1.0
+    t_long = -f11 * xi
+    t_lat = -f22 * eta - sgn * f23 * phi
+    m_spin = sgn * f23 * eta - f33 * phi
+    t_sat = mu * n_force
+    if t_sat <= 0.0:
+        eps = 0.0
+    else:
+        u = math.hypot(t_long, t_lat) / t_sat
+        eps = 1.0 - u / 3.0 + u * u / 27.0 if u <= 3.0 else 1.0 / u
+    t_long *= eps
+    t_lat *= eps
+    m_spin *= eps
+    fx = n_force * nx + t_long * lx + t_lat * tx
+    fy = n_force * ny + t_long * ly + t_lat * ty
+    fz = n_force * nz + t_long * lz + t_lat * tz
+    msx, msy, msz = m_spin * nx, m_spin * ny, m_spin * nz
+    out[0], out[1], out[2] = fx, fy, fz
+    out[3] = rwy * fz - rwz * fy + msx
+    out[4] = rwz * fx - rwx * fz + msy
+    out[5] = rwx * fy - rwy * fx + msz
+    out[6] = -(rry * fz - rrz * fy) - msx
+    out[7] = -(rrz * fx - rrx * fz) - msy
+    out[8] = -(rrx * fy - rry * fx) - msz
+    out[9], out[10], out[11], out[12] = n_force, t_long, t_lat, m_spin
+    out[13], out[14], out[15], out[16], out[17] = xi, eta, phi, a, b
+    return out
