@@ -16,23 +16,51 @@ Frames (global: x forward, y left, z up; the roller frames are parallel to it):
 
 The rig is mirror-symmetric about ``y = 0``: the right wheel and the right running band use the
 mirror images (``rig_model.profiles.Mirrored``) of the left ones.
+
+Backends: ``"pairs"`` builds the frames here and calls ``detect_contacts`` and ``pair_wrench``
+pair by pair (Python objects per contact); ``"fused"`` evaluates all four pairs in one compiled
+call (:func:`rig_model.contact_kernel.rig_pairs`: the same frames and the same detection and force
+kernels, in the same order, so the same loads; ``tests/test_rig_contact_kernel.py``) into flat
+arrays (~80 us per evaluation of the four pairs against ~410 us pair by pair), and builds the
+:class:`PairWrench` objects of :attr:`RigContactResult.pairs` only when they are read (truth and
+sensor outputs, not the solver's loads); ``"auto"`` (default) is ``"fused"`` when numba is
+importable and all four profiles expose ``kernel_data()``. A fused evaluation whose data the
+compiled force kernel rejects is repeated by the ``"pairs"`` path, which raises the reference
+error. Timings: ``benchmarks/rig.py``.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from rig_model.config import MaterialConfig
-from rig_model.contact import detect_contacts
-from rig_model.contact_forces import BodyMotion, PairWrench, pair_wrench
+from rig_model.contact import ContactDetector, detect_contacts
+from rig_model.contact_forces import (
+    DEFAULT_MIN_ROLLING_SPEED,
+    BodyMotion,
+    ContactWrench,
+    PairWrench,
+    pair_wrench,
+)
+from rig_model.hertz import MIN_CURVATURE_RATIO, effective_modulus
 
 #: pair order used everywhere: (wheelset index, side) with side +1 = left (+y)
 PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (0, -1), (1, 1), (1, -1))
 PAIR_NAMES: tuple[str, ...] = ("front_left", "front_right", "rear_left", "rear_right")
+
+#: Implementation of :meth:`RigContact.evaluate`: see the module docstring.
+Backend = Literal["auto", "fused", "pairs"]
+BACKENDS = ("auto", "fused", "pairs")
+
+#: Contacts per pair that a fused evaluation holds at first (grown when a pair has more).
+INITIAL_CONTACT_CAPACITY = 4
+
+_STATE_NAMES = ("position", "rotation", "velocity", "angular_velocity", "roller_speed")
+_STATE_SHAPES = ((2, 3), (2, 3, 3), (2, 3), (2, 3), (2,))
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -58,20 +86,84 @@ def wheel_frame_rotation(rotation: np.ndarray) -> np.ndarray:
     )
 
 
-@dataclass(frozen=True)
 class RigContactResult:
     """All contact loads of one evaluation (global frame).
 
     ``wheelset_force`` (2, 3) [N] and ``wheelset_torque`` (2, 3) [N m] about the axle centre;
     ``roller_torque`` (2,) [N m] about +y; ``roller_force`` (2, 3) [N] contact force on each roller;
     ``pairs``: the four :class:`PairWrench` in :data:`PAIRS` order (empty contact list = lifted).
+
+    A fused evaluation gives instead of ``pairs`` its flat arrays (:meth:`from_arrays`):
+    ``pair_loads`` (4, 9) the force on the wheel, the moment on the wheel and the moment on the
+    roller of each pair (columns ``contact_kernel.PAIR_*``), ``contact_count`` (4,) and
+    ``contact_values`` (4, capacity, ``contact_kernel.N_WRENCH_OUT``) the rows of
+    ``contact_kernel.wrench`` by ``y_w`` (normal and tangential forces, creepages, point, ...);
+    ``pairs`` is then built from them on first access. The arrays are None for a result made
+    from ``pairs``. Read-only by convention (as the frozen dataclass it replaces).
     """
 
-    wheelset_force: np.ndarray
-    wheelset_torque: np.ndarray
-    roller_torque: np.ndarray
-    roller_force: np.ndarray
-    pairs: tuple[PairWrench, ...]
+    __slots__ = (
+        "wheelset_force",
+        "wheelset_torque",
+        "roller_torque",
+        "roller_force",
+        "pair_loads",
+        "contact_count",
+        "contact_values",
+        "_pairs",
+    )
+
+    def __init__(
+        self,
+        wheelset_force: np.ndarray,
+        wheelset_torque: np.ndarray,
+        roller_torque: np.ndarray,
+        roller_force: np.ndarray,
+        pairs: tuple[PairWrench, ...],
+    ) -> None:
+        self.wheelset_force = wheelset_force
+        self.wheelset_torque = wheelset_torque
+        self.roller_torque = roller_torque
+        self.roller_force = roller_force
+        self.pair_loads: np.ndarray | None = None
+        self.contact_count: np.ndarray | None = None
+        self.contact_values: np.ndarray | None = None
+        self._pairs: tuple[PairWrench, ...] | None = pairs
+
+    @classmethod
+    def from_arrays(
+        cls,
+        body: np.ndarray,
+        pair_loads: np.ndarray,
+        contact_count: np.ndarray,
+        contact_values: np.ndarray,
+    ) -> RigContactResult:
+        """Result of a fused evaluation: ``body`` (2, 10) as ``contact_kernel.rig_pairs`` fills it
+        (per row the wheelset force and moment, the roller force and torque) and the per-pair
+        and per-contact arrays (class docstring)."""
+        result = cls(body[:, 0:3], body[:, 3:6], body[:, 9], body[:, 6:9], ())
+        result.pair_loads = pair_loads
+        result.contact_count = contact_count
+        result.contact_values = contact_values
+        result._pairs = None
+        return result
+
+    @property
+    def pairs(self) -> tuple[PairWrench, ...]:
+        """The four :class:`PairWrench` in :data:`PAIRS` order (see the class docstring)."""
+        if self._pairs is None:
+            self._pairs = tuple(self._pair(k) for k in range(len(PAIRS)))
+        return self._pairs
+
+    def _pair(self, k: int) -> PairWrench:
+        """:class:`PairWrench` ``k`` from the flat arrays (the objects ``pair_wrench`` makes,
+        as ``contact_forces._kernel_wrench`` fills them from a kernel row)."""
+        loads, rows = self.pair_loads[k], self.contact_values[k, : self.contact_count[k]]
+        contacts = tuple(
+            ContactWrench(row[0:3], row[3:6], row[6:9], *v[9:18], row[18:21])
+            for row, v in zip(rows, rows.tolist(), strict=True)
+        )
+        return PairWrench(loads[0:3], loads[3:6], loads[6:9], contacts)
 
 
 class RigContact:
@@ -80,8 +172,10 @@ class RigContact:
     Parameters: the left and right wheel profiles and the left and right roller band profiles
     (objects of :mod:`rig_model.profiles`), the material, friction ``mu``, contact damping [N s/m],
     ``wheel_half_spacing`` s [m], ``band_half_spacing`` [m] and ``roller_axes`` (2, 3): the point of
-    each roller axis at y = 0 [m]. ``calls`` and ``seconds`` accumulate the number of evaluations
-    and the wall time spent in the contact model (for benchmarks).
+    each roller axis at y = 0 [m]; ``backend`` (module docstring; :attr:`backend` is the one in
+    use, and may be set to ``"pairs"`` later, e.g. by a benchmark). ``calls`` and ``seconds``
+    accumulate the number of evaluations and the wall time spent in the contact model (for
+    benchmarks).
     """
 
     def __init__(
@@ -96,7 +190,10 @@ class RigContact:
         wheel_half_spacing: float,
         band_half_spacing: float,
         roller_axes: np.ndarray,
+        backend: Backend = "auto",
     ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"RigContact: backend must be one of {BACKENDS}, got {backend!r}")
         self.wheel = {1: wheel_left, -1: wheel_right}
         self.roller = {1: roller_left, -1: roller_right}
         self.material = material
@@ -111,6 +208,45 @@ class RigContact:
         }
         self.calls = 0
         self.seconds = 0.0
+        self.backend: Literal["fused", "pairs"] = "pairs"
+        if backend != "pairs":
+            self._setup_fused(wheel_half_spacing, backend == "fused")
+
+    def _setup_fused(self, wheel_half_spacing: float, required: bool) -> None:
+        """Pack the profiles, grids, roller tables and parameters for ``rig_pairs``; without numba
+        or kernel data: a ValueError if ``required``, else the ``"pairs"`` path stays."""
+        try:
+            from rig_model import contact_kernel
+        except ImportError as exc:
+            if required:
+                raise ValueError(f"RigContact: backend 'fused' needs numba ({exc})") from exc
+            return
+        detectors = []
+        for side in (1, -1):
+            detector = ContactDetector(self.wheel[side], self.roller[side], backend="auto")
+            if detector.backend != "numba":
+                if required:
+                    raise ValueError(
+                        "RigContact: backend 'fused' needs kernel_data() of the wheel and roller "
+                        f"profiles ({type(self.wheel[side]).__name__}, {type(self.roller[side]).__name__})"
+                    )
+                return
+            detectors.append(detector._kernel_args)  # (wheel, roller, grid, pieces), same defaults
+        nu = self.material.poisson_ratio
+        params = (
+            wheel_half_spacing, self.mu, self.damping, DEFAULT_MIN_ROLLING_SPEED,
+            effective_modulus(self.material.youngs_modulus, nu), self.material.shear_modulus, nu,
+            MIN_CURVATURE_RATIO, 0.0,
+        )  # fmt: skip
+        self._kernel = contact_kernel
+        self._fused_args = (
+            *(tuple(d[j] for d in detectors) for j in range(4)),
+            np.ascontiguousarray([self.band_origin[pair] for pair in PAIRS], dtype=float),
+            np.array(params, dtype=float),
+            contact_kernel.force_tables(),
+        )
+        self._capacity = INITIAL_CONTACT_CAPACITY
+        self.backend = "fused"
 
     def evaluate(
         self,
@@ -124,6 +260,59 @@ class RigContact:
         (2, 3, 3), velocities (2, 3), global angular velocities (2, 3) and roller spin speeds
         ``roller_speed`` (2,) [rad/s about +y]."""
         start = time.perf_counter()
+        result = None
+        if self.backend == "fused":
+            result = self._evaluate_fused(position, rotation, velocity, angular_velocity, roller_speed)
+        if result is None:
+            result = self._evaluate_pairs(position, rotation, velocity, angular_velocity, roller_speed)
+        self.calls += 1
+        self.seconds += time.perf_counter() - start
+        return result
+
+    def _evaluate_fused(
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        velocity: np.ndarray,
+        angular_velocity: np.ndarray,
+        roller_speed: np.ndarray,
+    ) -> RigContactResult | None:
+        """:meth:`evaluate` by ``contact_kernel.rig_pairs``; None when its force kernel rejects
+        the data (the ``"pairs"`` path then raises the reference error)."""
+        k = self._kernel
+        states = (
+            np.asarray(position, dtype=float),
+            np.asarray(rotation, dtype=float),
+            np.asarray(velocity, dtype=float),
+            np.asarray(angular_velocity, dtype=float),
+            np.asarray(roller_speed, dtype=float),
+        )
+        if tuple(a.shape for a in states) != _STATE_SHAPES:
+            for name, a, shape in zip(_STATE_NAMES, states, _STATE_SHAPES, strict=True):
+                if a.shape != shape:
+                    raise ValueError(f"RigContact.evaluate: {name} must have shape {shape}, got {a.shape}")
+        while True:
+            body = np.empty((2, k.N_BODY_COLS))
+            pair_loads = np.empty((len(PAIRS), k.N_PAIR_COLS))
+            count = np.empty(len(PAIRS), dtype=np.int64)
+            values = np.empty((len(PAIRS), self._capacity, k.N_WRENCH_OUT))
+            status = k.rig_pairs(*states, *self._fused_args, body, pair_loads, count, values)
+            if status != k.RIG_CAPACITY:
+                break
+            self._capacity = 2 * int(count.max())
+        if status != k.RIG_OK:
+            return None
+        return RigContactResult.from_arrays(body, pair_loads, count, values)
+
+    def _evaluate_pairs(
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        velocity: np.ndarray,
+        angular_velocity: np.ndarray,
+        roller_speed: np.ndarray,
+    ) -> RigContactResult:
+        """:meth:`evaluate` pair by pair with ``detect_contacts`` and ``pair_wrench``."""
         ws_force = np.zeros((2, 3))
         ws_torque = np.zeros((2, 3))
         roller_torque = np.zeros(2)
@@ -145,6 +334,4 @@ class RigContact:
             ws_torque[i] += pair.moment_on_wheel + cross(lever, pair.force_on_wheel)
             roller_torque[i] += pair.moment_on_roller[1]
             roller_force[i] -= pair.force_on_wheel
-        self.calls += 1
-        self.seconds += time.perf_counter() - start
         return RigContactResult(ws_force, ws_torque, roller_torque, roller_force, tuple(pairs))
