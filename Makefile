@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test lint bench clean browser
+.PHONY: test lint dashboard run clean browser
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -21,6 +21,18 @@ browser:
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -m "not long" $(PYTEST_ARGS)
+
+# The web dashboard on the default scenario (Scenario 2 with the multi-state filter); prints the
+# address to open. HOST/PORT/SCENARIO override the defaults.
+HOST ?= 127.0.0.1
+PORT ?= 8080
+SCENARIO ?=
+dashboard: $(STAMP)
+	$(BIN)/rollerrig dashboard $(SCENARIO) --host $(HOST) --port $(PORT)
+
+# Scenario 1 (lateral offset with hunting) headless into results/.
+run: $(STAMP)
+	$(BIN)/rollerrig run scenario1_hunting --out results/scenario1_hunting
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

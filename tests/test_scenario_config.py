@@ -1,0 +1,202 @@
+"""Scenario files and their validation (rig_model/scenario.py).
+
+Checks: the shipped scenarios carry the paper's Table 1 / section 4 values, each smoke variant
+differs from its full scenario only in name, duration and window, bad input gives one
+ConfigError naming the key, --set overrides are typed and validated like the file, the 2D
+stand-in of the rig imbalance reproduces the centripetal forces it replaces, and the resolved
+config written by a run loads back into the same scenario.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rig_model.config import ConfigError, DisturbanceConfig
+from rig_model.results import write_config
+from rig_model.scenario import (
+    SCENARIO_DIR,
+    load_scenario,
+    parse_override,
+    synthetic_imbalance,
+)
+
+FULL = ("scenario1_hunting", "scenario2_imbalance_nofilter", "scenario2_imbalance_filter")
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    names = [*FULL, *(f"{n}_smoke" for n in FULL)]
+    return {n: load_scenario(n) for n in names}
+
+
+def test_paper_values_table_1(scenarios) -> None:
+    for name, s in scenarios.items():
+        c = s.config
+        assert c.hil.adhesion.mu_static == 0.05, name
+        assert c.hil.initial_omega == 150.0, name
+        ramp = c.hil.torque_demand
+        assert (ramp.delay, ramp.slope, ramp.limit) == (0.5, 5000.0, 20000.0), name
+        assert s.rig_model_config().initial_wheel_speed == 150.0
+    s1 = scenarios["scenario1_hunting"].config
+    assert s1.disturbances.bogie_offset_y == 0.0006
+    assert not s1.hil.filter.enabled
+    for name in ("scenario2_imbalance_nofilter", "scenario2_imbalance_filter"):
+        d = scenarios[name].config.disturbances
+        assert all(i.unbalance_left > 0 for i in (*d.wheelset_imbalance, *d.roller_imbalance))
+        assert d.bogie_offset_y == 0.0
+    assert not scenarios["scenario2_imbalance_nofilter"].config.hil.filter.enabled
+    assert scenarios["scenario2_imbalance_filter"].config.hil.filter.enabled
+
+
+def test_smoke_variants_differ_only_in_length(scenarios) -> None:
+    for name in FULL:
+        full = scenarios[name].config.model_dump()
+        smoke = scenarios[f"{name}_smoke"].config.model_dump()
+        assert smoke["duration"] == 2.0
+        for d in (full, smoke):
+            for key in ("name", "duration", "metrics"):
+                d.pop(key)
+        assert smoke == full, name
+
+
+def test_unknown_key_names_the_key_and_the_allowed_ones(tmp_path: Path) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text('name = "x"\nduration = 1.0\n[hil.adhesion]\nmu_statik = 0.05\n')
+    with pytest.raises(ConfigError) as err:
+        load_scenario(f)
+    msg = str(err.value)
+    assert "[hil.adhesion.mu_statik] unknown key" in msg and "mu_static" in msg and str(f) in msg
+
+
+@pytest.mark.parametrize(
+    ("override", "fragment"),
+    [
+        ("duration=-1", "[duration]"),
+        ("hil.adhesion.mu_static=2.0", "[hil.adhesion.mu_static]"),
+        ("solver.kind=rk4", "[solver.kind]"),
+        ("backend=4d", "[backend]"),
+        ("metrics.window=[1.0, 9.0]", "metrics.window"),
+        ("solver.step=3e-4", "integer multiple"),
+        ("hil.imbalance.mass_eccentricity_scaled=1e-4", "synthetic imbalance"),
+        ("hil.nonsense=1", "[hil.nonsense] unknown key"),
+        ("hil.dt=0.002", "Nyquist"),
+    ],
+)
+def test_bad_overrides_give_one_message(override: str, fragment: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        load_scenario("scenario1_hunting", [override])
+    assert fragment in str(err.value)
+    assert "--set" in str(err.value)
+
+
+def test_variable_solver_step_must_not_exceed_hil_dt() -> None:
+    load_scenario("scenario1_hunting", ['solver.kind="variable"', "solver.step=3e-4"])
+    with pytest.raises(ConfigError, match="maximum step"):
+        load_scenario("scenario1_hunting", ['solver.kind="variable"', "solver.step=2e-3"])
+
+
+def test_missing_files() -> None:
+    with pytest.raises(ConfigError, match="scenario file not found"):
+        load_scenario("no_such_scenario")
+    with pytest.raises(ConfigError, match="file not found"):
+        load_scenario("scenario1_hunting", ['vehicle="vehicles/none.toml"'])
+
+
+def test_override_values_are_typed() -> None:
+    assert parse_override("a.b=2") == (["a", "b"], 2)
+    assert parse_override("x=2.5e-4") == (["x"], 2.5e-4)
+    assert parse_override("x=true") == (["x"], True)
+    assert parse_override('x="implicit"') == (["x"], "implicit")
+    assert parse_override("x=implicit") == (["x"], "implicit")
+    assert parse_override("x=[1.0, 2]") == (["x"], [1.0, 2])
+    for bad in ("novalue", "=3", "a..b=1"):
+        with pytest.raises(ConfigError):
+            parse_override(bad)
+    s = load_scenario("scenario1_hunting", ["duration=3", "metrics.window=[1.0, 3.0]"])
+    assert s.config.duration == 3.0 and s.window == (1.0, 3.0)
+
+
+def _centripetal_force_x(d: DisturbanceConfig, theta: np.ndarray, omega: float) -> np.ndarray:
+    """Brute force: x force of every eccentric mass of the front wheelset (turning by +theta
+    about y) and the front roller (turning by -theta), summed over the masses, as it appears in
+    T_mis (mass times acceleration, with the sign the support/contact supplies)."""
+    total = np.zeros_like(theta)
+    for imb, sense in ((d.wheelset_imbalance[0], 1.0), (d.roller_imbalance[0], -1.0)):
+        for u, phase in ((imb.unbalance_left, imb.phase_left), (imb.unbalance_right, imb.phase_right)):
+            # position of the mass in the rotor frame (cos, sin) * e, rotated about +y by angle a:
+            # x = e (cos(phase) cos(a) + sin(phase) sin(a))
+            a = sense * theta
+            x = u * (np.cos(phase) * np.cos(a) + np.sin(phase) * np.sin(a))
+            total += -(omega**2) * x
+    return total
+
+
+@pytest.mark.parametrize(
+    "tables",
+    [
+        {"wheelset_imbalance": [{"unbalance_left": 2e-5}, {}], "roller_imbalance": [{}, {}]},
+        {
+            "wheelset_imbalance": [{}, {}],
+            "roller_imbalance": [{"unbalance_right": 3e-5, "phase_right": 1.1}, {}],
+        },
+        {
+            "wheelset_imbalance": [
+                {"unbalance_left": 1.2e-5, "unbalance_right": 0.8e-5, "phase_right": 0.4},
+                {},
+            ],
+            "roller_imbalance": [{"unbalance_left": 1e-5, "phase_left": 2.0, "unbalance_right": 5e-6}, {}],
+        },
+    ],
+)
+def test_synthetic_imbalance_reproduces_the_centripetal_forces(tables) -> None:
+    d = DisturbanceConfig.model_validate(tables)
+    me, phase = synthetic_imbalance(d)
+    theta = np.linspace(0.0, 4.0 * math.pi, 500)
+    omega = 150.0
+    expected = _centripetal_force_x(d, theta, omega)
+    np.testing.assert_allclose(me * omega**2 * np.sin(theta + phase), expected, atol=1e-12 * omega**2)
+
+
+def test_pure_couple_gives_no_synthetic_force() -> None:
+    d = DisturbanceConfig.model_validate(
+        {
+            "wheelset_imbalance": [
+                {"unbalance_left": 1e-5, "unbalance_right": 1e-5, "phase_right": math.pi},
+                {},
+            ]
+        }
+    )
+    assert synthetic_imbalance(d)[0] == pytest.approx(0.0, abs=1e-18)
+
+
+def test_2d_backend_uses_the_rig_imbalance() -> None:
+    s = load_scenario("scenario2_imbalance_nofilter", ["backend=2d"])
+    me, _ = synthetic_imbalance(s.config.disturbances)
+    assert s.hil_config().imbalance.mass_eccentricity_scaled == me > 0.0
+    assert (
+        load_scenario("scenario2_imbalance_nofilter").hil_config().imbalance.mass_eccentricity_scaled == 0.0
+    )
+
+
+def test_resolved_config_loads_back(tmp_path: Path, scenarios) -> None:
+    for name in ("scenario1_hunting", "scenario2_imbalance_filter"):
+        s = scenarios[name]
+        out = tmp_path / name
+        out.mkdir()
+        write_config(out, s)
+        again = load_scenario(out / "config.toml")
+        assert again.vehicle == s.vehicle and again.rig == s.rig
+        a, b = again.config.model_dump(), s.config.model_dump()
+        for d in (a, b):
+            d.pop("vehicle")
+            d.pop("rig")
+        assert a == b
+
+
+def test_every_scenario_file_is_listed() -> None:
+    names = sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    assert names == sorted([*FULL, *(f"{n}_smoke" for n in FULL)])

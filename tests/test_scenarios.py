@@ -1,0 +1,117 @@
+"""The paper's scenarios (section 4, Table 1, Figs 11-17) and their acceptance relations.
+
+Default suite: the 2 s smoke variants on the 2D backend (all wheelsets on virtual roller rigs,
+the rig imbalance as its synthetic stand-in), asserting the relations of issue 5 that a 0.5 s
+window allows: Scenario 1's error band <= 2 % of the mean torque and speed error <= 0.05 rad/s
+with the anti-skid active; Scenario 2 without filter: band 8-20 % of the mean torque, a
+near-sinusoid at the wheel rotation frequency whose amplitude is the closed form
+``phi_T U r w^2``; with the filter: band <= 3 % and >= 3 times smaller than without. Plus a
+very short 3D run through the whole runner (Gy plot, metrics).
+
+``@pytest.mark.long``: the full scenarios on the 3D backend, every ``[acceptance]`` criterion.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rig_model.hil_loop import HilSimulation
+from rig_model.results import check_acceptance, compute_metrics, write_results
+from rig_model.scenario import load_scenario, synthetic_imbalance
+
+SMOKE = ("scenario1_hunting_smoke", "scenario2_imbalance_nofilter_smoke", "scenario2_imbalance_filter_smoke")
+FULL = ("scenario1_hunting", "scenario2_imbalance_nofilter", "scenario2_imbalance_filter")
+
+
+def _run(name: str, overrides: list[str]) -> tuple[dict, dict, HilSimulation]:
+    scenario = load_scenario(name, overrides)
+    sim = HilSimulation(scenario)
+    rec = sim.run(progress=False)
+    assert sim.failure is None, sim.failure
+    return compute_metrics(rec, scenario, sim.realtime_factor), rec, sim
+
+
+@pytest.fixture(scope="module")
+def smoke_2d():
+    return {name: _run(name, ["backend=2d"]) for name in SMOKE}
+
+
+def test_smoke_acceptance_tables_2d(smoke_2d) -> None:
+    for name, (metrics, _, sim) in smoke_2d.items():
+        acceptance = sim.scenario.config.acceptance.model_dump()
+        acceptance["gy_final_over_initial_max"] = None  # no lateral motion on 2D rigs
+        rows = check_acceptance(metrics, acceptance)
+        assert rows and all(r["ok"] for r in rows), (name, rows)
+
+
+def test_scenario1_relations(smoke_2d) -> None:
+    m, rec, _ = smoke_2d["scenario1_hunting_smoke"]
+    assert m["torque_error_band_full"] <= 0.02 * m["torque_mean_full"]
+    assert max(m["speed_error_steady"].values()) <= 0.05
+    # the anti-skid modulates: the applied torque falls below the demand while sliding
+    assert m["antiskid_activations"] >= 1
+    assert np.any(rec["torque_real_full"][:, 0] < rec["torque_demand_full"] - 500.0)
+
+
+def test_scenario2_imbalance_error_has_the_paper_size(smoke_2d) -> None:
+    m, rec, sim = smoke_2d["scenario2_imbalance_nofilter_smoke"]
+    rel = m["torque_error_band_full"] / m["torque_mean_full"]
+    assert 0.08 <= rel <= 0.20
+    assert m["error_harmonic_share"] >= 0.95  # a near-sinusoid at the wheel rotation angle
+    # closed form of the amplitude: phi_T U r w^2 with the stand-in U of the rig imbalance
+    s = sim.scenario
+    u, _ = synthetic_imbalance(s.config.disturbances)
+    r_scaled = s.vehicle.wheelset.nominal_wheel_radius / s.rig.scaling.length
+    t = rec["time"]
+    w = (t >= m["window"][0]) & (t <= m["window"][1])
+    omega = rec["omega_hat"][w, 0]
+    amplitude = s.rig.scaling.torque * u * r_scaled * np.mean(omega**2)
+    err = rec["torque_estimated_full"][w, 0] - rec["torque_real_full"][w, 0]
+    assert np.sqrt(2.0) * np.std(err) == pytest.approx(amplitude, rel=0.1)
+    assert m["wheel_rotation_frequency_hz"] == pytest.approx(np.mean(omega) / (2 * math.pi))
+    s1 = smoke_2d["scenario1_hunting_smoke"][0]
+    assert max(m["speed_error_steady"].values()) <= 0.05
+    assert max(m["speed_error_steady"].values()) < 20 * max(s1["speed_error_steady"].values())
+
+
+def test_scenario2_filter_removes_the_imbalance(smoke_2d) -> None:
+    off = smoke_2d["scenario2_imbalance_nofilter_smoke"][0]
+    on = smoke_2d["scenario2_imbalance_filter_smoke"][0]
+    assert on["torque_error_band_full"] <= 0.03 * on["torque_mean_full"]
+    assert off["torque_error_band_full"] >= 3.0 * on["torque_error_band_full"]
+    assert max(on["speed_error_steady"].values()) <= 0.05
+
+
+def test_short_3d_run_through_the_runner(tmp_path: Path) -> None:
+    scenario = load_scenario(
+        "scenario1_hunting_smoke",
+        ["duration=0.03", "metrics.window=[0.0, 0.03]", "metrics.gy_final_span=0.01"],
+    )
+    sim = HilSimulation(scenario)
+    rec = sim.run(progress=False)
+    assert sim.failure is None
+    metrics = write_results(tmp_path, scenario, rec, sim.realtime_factor)
+    assert (tmp_path / "lateral_displacement.png").stat().st_size > 0
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["gy_final_over_initial"] == pytest.approx(metrics["gy_final_over_initial"])
+    gy = rec["gy_scaled"][:, :2]
+    last = rec["time"] >= rec["time"][-1] - 0.01
+    assert saved["gy_final_over_initial"] == pytest.approx(np.abs(gy[last]).max() / 0.0006)
+    assert saved["realtime_factor"] > 0.0 and saved["backend"] == "3d"
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", FULL)
+def test_full_scenario_3d_meets_its_acceptance(name: str, tmp_path: Path) -> None:
+    scenario = load_scenario(name)
+    sim = HilSimulation(scenario)
+    rec = sim.run(progress=False)
+    assert sim.failure is None, sim.failure
+    metrics = write_results(tmp_path, scenario, rec, sim.realtime_factor)
+    rows = check_acceptance(metrics, scenario.config.acceptance.model_dump())
+    assert all(r["ok"] for r in rows), rows
