@@ -1,0 +1,5 @@
+"""rollerrig web dashboard (viser): live 3D rig, traces, filter band and controls.
+
+Start it with ``rollerrig dashboard [SCENARIO.toml]`` or :func:`dashboard.app.main`; see
+``docs/dashboard.md``.
+"""

@@ -1,0 +1,367 @@
+"""The simulation thread behind the dashboard: runs, paces and publishes one HIL simulation.
+
+:class:`SimulationSession` owns the simulation object (built by a factory, e.g.
+``rig_model.hil_loop.HilSimulation``) and the only thread that touches it. The UI talks to it
+through commands (start, pause, step, reset, pacing, live parameters, a function to run on the
+simulation) that the thread executes between two chunks, and reads :class:`Snapshot` objects,
+immutable records of the state after a chunk (time, body poses, contacts, latest values, the
+recorded signals), swapped in under a lock. So the UI never blocks the simulation (it waits for
+no chunk) and the simulation never blocks the UI (it never touches a widget; DESIGN.md, viser).
+
+Pacing: ``"realtime"`` sleeps so that simulated time follows wall-clock time (when the model is
+fast enough); ``"fast"`` runs chunks back to back. The achieved speed is
+``speed = simulated seconds / wall seconds`` over the last second of running (1.0 = real time;
+the real-time factor RTF = wall / simulated = 1 / speed).
+
+A simulation error (any exception from ``advance``) stops the run and is kept in the snapshot's
+``error`` until a reset; the thread survives it.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol
+
+import numpy as np
+
+from dashboard.scene import ContactForce, Pose
+
+Pacing = Literal["realtime", "fast"]
+State = Literal["paused", "running", "finished", "error"]
+
+
+class Simulation(Protocol):
+    """What the dashboard needs from a HIL simulation (``rig_model.hil_loop.HilSimulation``)."""
+
+    t: float
+
+    def advance(self, t_end: float) -> None: ...
+
+    def record(self) -> dict[str, np.ndarray]: ...
+
+    def body_poses(self) -> dict[str, Pose]: ...
+
+    def contacts(self) -> list[Any]: ...
+
+    def set_mu(self, mu: float) -> None: ...
+
+    def set_filter_enabled(self, enabled: bool) -> None: ...
+
+    def set_torque_demand(self, scale: float | None = None, cap: float | None = None) -> None: ...
+
+
+SimulationFactory = Callable[[], Simulation]
+ContactAdapter = Callable[[Simulation], list[ContactForce]]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """State after the last chunk; ``signals`` is a private copy (``record()``), refreshed every
+    ``trace_period`` wall seconds or less often (``signals_version`` counts refreshes),
+    ``version`` counts
+    chunks since the session started; ``speed`` is simulated / wall seconds."""
+
+    time: float
+    state: State
+    pacing: Pacing
+    speed: float
+    error: str | None
+    poses: dict[str, Pose]
+    contacts: list[ContactForce]
+    signals: Mapping[str, np.ndarray] | None
+    signals_version: int
+    live: Mapping[str, Any]
+    version: int
+    wall_per_chunk: float = 0.0
+
+
+@dataclass
+class _Command:
+    name: str
+    value: Any = None
+    future: Future | None = field(default=None)
+
+
+class SimulationSession:
+    """Runs ``factory()``'s simulation in its own thread (see module docstring).
+
+    ``chunk`` [s] is the largest simulated time per ``advance`` call; the chunk adapts within
+    [``quantum``, ``chunk``] so that one call takes about ``target_wall`` wall seconds (the
+    scene then updates about 1 / target_wall times a second, and a pause acts within about
+    that time, whatever the model's speed); chunk ends are whole multiples of
+    ``quantum(simulation)`` [s] (the solver's fixed step or the HIL sample time, so that no
+    solver step is stretched), asked again after every rebuild. ``step`` advances one chunk.
+    ``duration``
+    [s] or None: the run stops (state ``"finished"``) there. ``contact_adapter`` turns the
+    simulation's ``contacts()`` into :class:`ContactForce` objects. ``live`` holds the live
+    parameters last applied (``mu``, ``filter``, ``torque_demand`` = scale of the scenario's
+    demand ramp); they are re-applied to a
+    fresh simulation after a reset. The recorded signals (``record()``, a copy of the whole run)
+    are fetched every ``trace_period`` wall seconds, or less often so that fetching them takes
+    at most ``trace_share`` of the wall time (long runs: the copy grows with the run).
+    """
+
+    def __init__(
+        self,
+        factory: SimulationFactory,
+        contact_adapter: ContactAdapter,
+        chunk: float = 0.02,
+        quantum: Callable[[Simulation], float] = lambda sim: 1e-3,
+        target_wall: float = 1.0 / 25.0,
+        duration: float | None = None,
+        pacing: Pacing = "realtime",
+        trace_period: float = 0.4,
+        trace_share: float = 0.02,
+    ) -> None:
+        if not chunk > 0.0:
+            raise ValueError(f"SimulationSession: chunk must be > 0 s, got {chunk!r}")
+        self.factory = factory
+        self.contact_adapter = contact_adapter
+        self.max_chunk = chunk
+        self.quantum_of = quantum
+        self.target_wall = target_wall
+        self.duration = duration
+        self.trace_period = trace_period
+        self.trace_share = trace_share
+        self._trace_interval = trace_period
+        self._pacing: Pacing = pacing
+        self._commands: queue.Queue[_Command] = queue.Queue()
+        self._lock = threading.Lock()
+        self._live: dict[str, Any] = {}
+        self._closed = False
+        self._version = 0
+        self._sim = factory()
+        self._set_quantum()
+        self._state: State = "paused"
+        self._error: str | None = None
+        self._history: deque[tuple[float, float]] = deque()
+        self._last_traces = -np.inf
+        self._wall_per_chunk = 0.0
+        self._signals_version = 0
+        self.thread_cpu = 0.0
+        self._snapshot = self._make_snapshot(with_signals=True)
+        self._thread = threading.Thread(target=self._run, name="rollerrig-simulation", daemon=True)
+        self._thread.start()
+
+    # ---------------------------------------------------------------- UI side (any thread)
+    def snapshot(self) -> Snapshot:
+        with self._lock:
+            return self._snapshot
+
+    def start(self) -> None:
+        self._commands.put(_Command("start"))
+
+    def pause(self) -> None:
+        self._commands.put(_Command("pause"))
+
+    def step(self) -> None:
+        """Advance one chunk while paused."""
+        self._commands.put(_Command("step"))
+
+    def reset(self) -> None:
+        """Rebuild the simulation with ``factory`` (picks up rebuild-time parameters), paused."""
+        self._commands.put(_Command("reset"))
+
+    def set_factory(self, factory: SimulationFactory, duration: float | None) -> None:
+        """Use another factory (another scenario) and reset now; the live parameters set so far
+        are forgotten (the new simulation starts with its scenario's values)."""
+        self._commands.put(_Command("factory", (factory, duration)))
+
+    def set_pacing(self, pacing: Pacing) -> None:
+        if pacing not in ("realtime", "fast"):
+            raise ValueError(f"pacing must be 'realtime' or 'fast', got {pacing!r}")
+        self._commands.put(_Command("pacing", pacing))
+
+    def set_live(self, name: Literal["mu", "filter", "torque_demand"], value: Any) -> None:
+        """Apply a live parameter to the running simulation (between two chunks)."""
+        if name not in ("mu", "filter", "torque_demand"):
+            raise ValueError(f"unknown live parameter {name!r}")
+        self._commands.put(_Command("live", (name, value)))
+
+    def call(self, fn: Callable[[Simulation], Any]) -> Future:
+        """Run ``fn(simulation)`` in the simulation thread; the future gets its result."""
+        future: Future = Future()
+        self._commands.put(_Command("call", fn, future))
+        return future
+
+    def close(self, timeout: float = 10.0) -> None:
+        """Stop the thread (after the chunk in progress)."""
+        self._closed = True
+        self._commands.put(_Command("close"))
+        self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    # ---------------------------------------------------------------- simulation thread
+    def _run(self) -> None:
+        while not self._closed:
+            running = self._state == "running"
+            try:
+                cmd = self._commands.get(block=not running, timeout=None if running else 0.5)
+            except queue.Empty:
+                cmd = None
+            if cmd is not None:
+                self._execute(cmd)
+                continue  # drain all pending commands before the next chunk
+            if self._state == "running":
+                self._advance()
+                self._pace()
+
+    def _execute(self, cmd: _Command) -> None:
+        if cmd.name == "start" and self._state in ("paused", "running"):
+            self._state = "running"
+            self._history.clear()
+        elif cmd.name == "pause" and self._state == "running":
+            self._state = "paused"
+        elif cmd.name == "step" and self._state == "paused":
+            self._advance()
+            self._publish(with_signals=True)
+        elif cmd.name == "reset":
+            self._rebuild()
+        elif cmd.name == "factory":
+            self.factory, self.duration = cmd.value
+            self._live.clear()
+            self._rebuild()
+        elif cmd.name == "pacing":
+            self._pacing = cmd.value
+            self._history.clear()
+        elif cmd.name == "live":
+            name, value = cmd.value
+            self._live[name] = value
+            try:
+                self._apply_live(name, value)
+            except Exception as exc:  # noqa: BLE001 - shown in the page
+                self._fail(exc)
+        elif cmd.name == "call":
+            assert cmd.future is not None
+            try:
+                cmd.future.set_result(cmd.value(self._sim))
+            except Exception as exc:  # noqa: BLE001 - handed to the caller
+                cmd.future.set_exception(exc)
+        self._publish(with_signals=cmd.name in ("reset", "factory", "live", "pause"))
+
+    def _apply_live(self, name: str, value: Any) -> None:
+        if name == "mu":
+            self._sim.set_mu(float(value))
+        elif name == "filter":
+            self._sim.set_filter_enabled(bool(value))
+        else:
+            self._sim.set_torque_demand(scale=float(value))
+
+    def _rebuild(self) -> None:
+        self._error = None
+        self._state = "paused"
+        try:
+            self._sim = self.factory()
+            self._set_quantum()
+            for name, value in self._live.items():
+                self._apply_live(name, value)
+        except Exception as exc:  # noqa: BLE001 - shown in the page
+            self._fail(exc)
+        self._history.clear()
+
+    def _set_quantum(self) -> None:
+        q = float(self.quantum_of(self._sim))
+        if not 0.0 < q <= self.max_chunk:
+            raise ValueError(f"SimulationSession: need 0 < quantum <= chunk = {self.max_chunk} s, got {q!r}")
+        self.quantum = q
+        self.chunk = q
+
+    def _fail(self, exc: BaseException) -> None:
+        self._state = "error"
+        self._error = f"{type(exc).__name__}: {exc}"
+
+    def _advance(self) -> None:
+        q = self.quantum
+        t_end = q * (round(self._sim.t / q) + max(1, round(self.chunk / q)))
+        if self.duration is not None:
+            t_end = min(t_end, self.duration)
+        start = time.perf_counter()
+        try:
+            self._sim.advance(t_end)
+        except Exception as exc:  # noqa: BLE001 - shown in the page
+            self._fail(exc)
+        wall = time.perf_counter() - start
+        self._wall_per_chunk = wall
+        self.thread_cpu = time.thread_time()  # CPU seconds of this thread so far (benchmarks)
+        if wall > 0.0 and self._state != "error":
+            ratio = min(2.0, max(0.25, self.target_wall / wall))
+            self.chunk = min(self.max_chunk, max(self.quantum, self.chunk * ratio))
+        if self._state != "error" and self.duration is not None and self._sim.t >= self.duration - 1e-9:
+            self._state = "finished"
+        self._version += 1
+        now = time.perf_counter()
+        self._history.append((now, self._sim.t))
+        while len(self._history) > 2 and now - self._history[0][0] > 1.0:
+            self._history.popleft()
+        self._publish(
+            with_signals=now - self._last_traces >= self._trace_interval or self._state != "running"
+        )
+
+    def _pace(self) -> None:
+        if self._pacing != "realtime" or len(self._history) < 2:
+            return
+        (w0, t0), (w1, t1) = self._history[0], self._history[-1]
+        lag = (t1 - t0) - (w1 - w0)
+        if lag > 0.0:
+            self._commands_wait(min(lag, 0.5))
+
+    def _commands_wait(self, seconds: float) -> None:
+        """Sleep up to ``seconds`` but wake up at once for a command (pause, ...)."""
+        try:
+            cmd = self._commands.get(timeout=seconds)
+        except queue.Empty:
+            return
+        self._execute(cmd)
+
+    def _speed(self) -> float:
+        if len(self._history) < 2:
+            return 0.0
+        (w0, t0), (w1, t1) = self._history[0], self._history[-1]
+        return (t1 - t0) / (w1 - w0) if w1 > w0 else 0.0
+
+    def _make_snapshot(self, with_signals: bool) -> Snapshot:
+        sim = self._sim
+        prev: Snapshot | None = getattr(self, "_snapshot", None)
+        signals = prev.signals if prev is not None else None
+        try:
+            poses = sim.body_poses()
+            contacts = self.contact_adapter(sim)
+            if with_signals:
+                start = time.perf_counter()
+                signals = sim.record()
+                self._last_traces = time.perf_counter()
+                cost = self._last_traces - start
+                self._trace_interval = max(self.trace_period, cost / self.trace_share)
+                self._signals_version += 1
+        except Exception as exc:  # noqa: BLE001 - shown in the page
+            self._fail(exc)
+            poses = prev.poses if prev is not None else {}
+            contacts = []
+        return Snapshot(
+            time=float(sim.t),
+            state=self._state,
+            pacing=self._pacing,
+            speed=self._speed(),
+            error=self._error,
+            poses=poses,
+            contacts=contacts,
+            signals=signals,
+            signals_version=self._signals_version,
+            live=dict(self._live),
+            version=self._version,
+            wall_per_chunk=self._wall_per_chunk,
+        )
+
+    def _publish(self, with_signals: bool) -> None:
+        snap = self._make_snapshot(with_signals)
+        with self._lock:
+            self._snapshot = snap
