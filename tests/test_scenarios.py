@@ -6,9 +6,12 @@ window allows: Scenario 1's error band <= 2 % of the mean torque and speed error
 with the anti-skid active; Scenario 2 without filter: band 8-20 % of the mean torque, a
 near-sinusoid at the wheel rotation frequency whose amplitude is the closed form
 ``phi_T U r w^2``; with the filter: band <= 3 % and >= 3 times smaller than without. Plus a
-very short 3D run through the whole runner (Gy plot, metrics).
+very short 3D run through the whole runner (Gy plot, metrics), and the smoke variants on the 3D
+backend against every criterion of their ``[acceptance]`` tables (the shortened form of the long
+runs, about a minute).
 
-``@pytest.mark.long``: the full scenarios on the 3D backend, every ``[acceptance]`` criterion.
+``@pytest.mark.long``: the full 8 s scenarios on the 3D backend, every ``[acceptance]`` criterion
+(``.venv/bin/python -m pytest -m long``, about 5 minutes).
 """
 
 from __future__ import annotations
@@ -105,13 +108,39 @@ def test_short_3d_run_through_the_runner(tmp_path: Path) -> None:
     assert saved["realtime_factor"] > 0.0 and saved["backend"] == "3d"
 
 
-@pytest.mark.long
-@pytest.mark.parametrize("name", FULL)
-def test_full_scenario_3d_meets_its_acceptance(name: str, tmp_path: Path) -> None:
+def _run_3d_with_acceptance(name: str, out: Path) -> dict:
     scenario = load_scenario(name)
     sim = HilSimulation(scenario)
     rec = sim.run(progress=False)
     assert sim.failure is None, sim.failure
-    metrics = write_results(tmp_path, scenario, rec, sim.realtime_factor)
+    metrics = write_results(out, scenario, rec, sim.realtime_factor)
     rows = check_acceptance(metrics, scenario.config.acceptance.model_dump())
-    assert all(r["ok"] for r in rows), rows
+    assert rows and all(r["ok"] for r in rows), rows
+    return metrics
+
+
+@pytest.fixture(scope="module")
+def smoke_3d(tmp_path_factory) -> dict[str, dict]:
+    """The three smoke variants on the 3D backend as shipped (2 s each, window [1.5, 2.0] s)."""
+    return {name: _run_3d_with_acceptance(name, tmp_path_factory.mktemp(name)) for name in SMOKE}
+
+
+def test_smoke_3d_meets_the_acceptance_tables(smoke_3d) -> None:
+    """The shortened form of the long full runs: every [acceptance] criterion on the 3D rig."""
+    assert set(smoke_3d) == set(SMOKE)
+    hunting = smoke_3d["scenario1_hunting_smoke"]
+    assert hunting["gy_final_over_initial"] is not None and hunting["gy_final_over_initial"] <= 0.2
+
+
+def test_smoke_3d_filter_against_no_filter(smoke_3d) -> None:
+    off = smoke_3d["scenario2_imbalance_nofilter_smoke"]
+    on = smoke_3d["scenario2_imbalance_filter_smoke"]
+    assert off["torque_error_band_full"] >= 3.0 * on["torque_error_band_full"]
+    # the same imbalance in both runs: the filter run's own unfiltered band is the no-filter band
+    assert on["torque_error_band_unfiltered_full"] == pytest.approx(off["torque_error_band_full"], rel=0.3)
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", FULL)
+def test_full_scenario_3d_meets_its_acceptance(name: str, tmp_path: Path) -> None:
+    _run_3d_with_acceptance(name, tmp_path)
