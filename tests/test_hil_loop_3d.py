@@ -19,6 +19,7 @@ from rig_model.hil_loop import HilSimulation
 from rig_model.scenario import load_scenario
 
 DT = 1e-3
+IMPLICIT = ['solver.kind="implicit"', "solver.step=1e-4"]  # the scenarios ship RK44 at 5e-4
 
 
 class Probe:
@@ -50,7 +51,7 @@ def _run(name: str, duration: float, overrides: list[str]) -> tuple[HilSimulatio
 
 @pytest.fixture(scope="module")
 def implicit():
-    return _run("scenario2_imbalance_nofilter", 0.03, [])
+    return _run("scenario2_imbalance_nofilter", 0.03, IMPLICIT)
 
 
 def test_ticks_once_per_sample_with_the_state_of_that_time(implicit) -> None:
@@ -79,7 +80,7 @@ def test_loop_sees_the_rig_sensors_and_drives_its_motors(implicit) -> None:
 
 def test_zero_order_hold_between_ticks(monkeypatch) -> None:
     calls = []
-    sim = HilSimulation(load_scenario("scenario2_imbalance_nofilter"))
+    sim = HilSimulation(load_scenario("scenario2_imbalance_nofilter", IMPLICIT))
     original = sim.model.set_roller_torques
     monkeypatch.setattr(sim.model, "set_roller_torques", lambda f, r: (calls.append(sim.t), original(f, r)))
     sim.advance(0.01)
