@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test lint dashboard run clean browser
+.PHONY: test lint dashboard run bench clean browser
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -33,6 +33,11 @@ dashboard: $(STAMP)
 # Scenario 1 (lateral offset with hunting) headless into results/.
 run: $(STAMP)
 	$(BIN)/rollerrig run scenario1_hunting --out results/scenario1_hunting
+
+# Every benchmark script once (prints the performance figures; several minutes).
+bench: $(STAMP)
+	for b in contact filter_bank hil_tick rig scenarios dashboard; do \
+	  echo "== benchmarks/$$b.py"; $(BIN)/python benchmarks/$$b.py || exit 1; done
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -297,7 +297,7 @@ class HilSimulation:
         if self.model is None:
             return []
         m = self.model
-        result = m._evaluation().contact  # noqa: SLF001 - no public accessor yet (see report)
+        result = m.contact_result()
         from rig_model.rig_contact import PAIR_NAMES, PAIRS
 
         out = []

@@ -889,6 +889,11 @@ class RigModel:
             poses[name] = (self.roller_axes[j].copy(), rotation_y(float(e.roller_angle[j])))
         return poses
 
+    def contact_result(self) -> RigContactResult:
+        """The contact evaluation of the current state (cached; the one the loads saw): loads per
+        body and, in ``pairs``, every contact point with its forces (band frame of its roller)."""
+        return self._evaluation().contact
+
     @property
     def contact_share(self) -> tuple[int, float]:
         """(number of contact evaluations, seconds spent in the contact model) so far."""
