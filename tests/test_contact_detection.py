@@ -13,10 +13,21 @@ import math
 
 import numpy as np
 import pytest
+from contact_cases import (
+    CENTRED_Y,
+    FLAT_TOP_ROLLER,
+    PHI,
+    R_ROLLER,
+    R_WHEEL,
+    RIG,
+    ROLLER,
+    VEHICLE,
+    WHEEL,
+    place,
+)
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
-from rig_model.config import load_rig, load_vehicle
 from rig_model.contact import ContactDetector, ContactPoint, detect_contacts
 from rig_model.profiles import (
     CircularCrown,
@@ -24,27 +35,6 @@ from rig_model.profiles import (
     Cylinder,
     Mirrored,
     Profile,
-    TabulatedProfile,
-    build_profile,
-)
-
-RIG = load_rig("rigs/mdm_1to5.toml")
-VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")
-PHI = RIG.scale.phi_L
-R_WHEEL = VEHICLE.wheelset.nominal_wheel_radius / PHI
-R_ROLLER = RIG.roller.radius
-WHEEL = build_profile(VEHICLE.wheel_profile, R_WHEEL, PHI, "wheel")
-ROLLER = build_profile(RIG.roller.profile, R_ROLLER, PHI, "roller")
-#: lateral position of the wheel frame in the band frame when the wheelset is centred [m]
-CENTRED_Y = VEHICLE.geometry.half_tape_circle_spacing / PHI - RIG.roller.band_half_spacing
-
-_Y_FLAT = np.linspace(-0.01, 0.01, 201)
-#: tabulated roller: flat (cylindrical) centre |y| < 3 mm, shoulders of radius 20 mm
-FLAT_TOP_ROLLER = TabulatedProfile(
-    _Y_FLAT,
-    np.where(
-        np.abs(_Y_FLAT) < 0.003, R_ROLLER, R_ROLLER - 0.02 + np.sqrt(0.02**2 - (np.abs(_Y_FLAT) - 0.003) ** 2)
-    ),
 )
 
 POS_TOL = 1e-6  # contact positions [m]
@@ -152,18 +142,6 @@ def brute_force_contacts(
                 found.append({"pw": s["pw"][j], "pr": s["pr"][j], "pen": pen[j], "u": U[j]})
         out.append(found)
     return out
-
-
-def place(wheel: Profile, roller: Profile, R: np.ndarray, x: float, y: float, overlap: float) -> np.ndarray:
-    """Wheel-frame origin for which the deepest vertical overlap of a dense sample is ``overlap``."""
-    origin = np.array([x, y, R_WHEEL + R_ROLLER])
-    X, Y = np.meshgrid(np.linspace(-2e-3, 2e-3, 9), np.linspace(wheel.y_min, wheel.y_max, 800))
-    X = X - wheel.w(Y) * R[2, 0]  # around the wheel's lowest point in the roller frame
-    P = origin[:, None] + R @ np.stack([X.ravel(), Y.ravel(), -np.sqrt(wheel.w(Y) ** 2 - X**2).ravel()])
-    over = (P[1] > roller.y_min) & (P[1] < roller.y_max)
-    gap = P[2, over] - np.sqrt(roller.w(P[1, over]) ** 2 - P[0, over] ** 2)
-    origin[2] -= gap.min() + overlap
-    return origin
 
 
 def random_poses(

@@ -13,11 +13,20 @@ import math
 
 import numpy as np
 import pytest
+from contact_cases import (
+    CENTRED_Y,
+    FLAT_TOP_ROLLER,
+    R_ROLLER,
+    R_WHEEL,
+    RIG,
+    ROLLER,
+    WHEEL,
+    place,
+)
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
 from rig_model import contact_kernel
-from rig_model.config import load_rig, load_vehicle
 from rig_model.contact import ContactDetector, ContactPoint, detect_contacts
 from rig_model.contact_forces import BodyMotion, contact_wrench, pair_wrench
 from rig_model.profiles import (
@@ -28,25 +37,6 @@ from rig_model.profiles import (
     Profile,
     Shifted,
     TabulatedProfile,
-    build_profile,
-)
-
-RIG = load_rig("rigs/mdm_1to5.toml")
-VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")
-PHI = RIG.scale.phi_L
-R_WHEEL = VEHICLE.wheelset.nominal_wheel_radius / PHI
-R_ROLLER = RIG.roller.radius
-WHEEL = build_profile(VEHICLE.wheel_profile, R_WHEEL, PHI, "wheel")
-ROLLER = build_profile(RIG.roller.profile, R_ROLLER, PHI, "roller")
-CENTRED_Y = VEHICLE.geometry.half_tape_circle_spacing / PHI - RIG.roller.band_half_spacing
-
-_Y_FLAT = np.linspace(-0.01, 0.01, 201)
-#: tabulated roller: flat (cylindrical) centre |y| < 3 mm, shoulders of radius 20 mm
-FLAT_TOP_ROLLER = TabulatedProfile(
-    _Y_FLAT,
-    np.where(
-        np.abs(_Y_FLAT) < 0.003, R_ROLLER, R_ROLLER - 0.02 + np.sqrt(0.02**2 - (np.abs(_Y_FLAT) - 0.003) ** 2)
-    ),
 )
 
 #: Tolerances numba vs numpy. Both run the same operations on the exact F, and most contacts
@@ -58,18 +48,6 @@ POS_TOL = 1e-12  # [m]
 UNIT_TOL = 1e-12  # normals, tangents [-]
 PEN_TOL = 1e-15  # [m] (penetrations are ~1e-5 m; the gap is stationary at the root)
 CURV_REL = 1e-11  # curvatures, relative (w'' varies by ~1e-14 m times the third derivative)
-
-
-def _place(wheel: Profile, roller: Profile, R: np.ndarray, x: float, y: float, overlap: float) -> np.ndarray:
-    """Wheel-frame origin whose deepest vertical overlap over a dense surface sample is ``overlap``."""
-    origin = np.array([x, y, R_WHEEL + R_ROLLER])
-    X, Y = np.meshgrid(np.linspace(-2e-3, 2e-3, 9), np.linspace(wheel.y_min, wheel.y_max, 400))
-    X = X - wheel.w(Y) * R[2, 0]
-    P = origin[:, None] + R @ np.stack([X.ravel(), Y.ravel(), -np.sqrt(wheel.w(Y) ** 2 - X**2).ravel()])
-    over = (P[1] > roller.y_min) & (P[1] < roller.y_max)
-    gap = P[2, over] - np.sqrt(roller.w(P[1, over]) ** 2 - P[0, over] ** 2)
-    origin[2] -= gap.min() + overlap
-    return origin
 
 
 def _poses(
@@ -86,7 +64,7 @@ def _poses(
             yaw, roll = np.sign([yaw, roll]) * 10.0 ** rng.uniform(-7.0, -2.0, 2)
         R = Rotation.from_euler("ZXY", [yaw, roll, rng.uniform(-0.5, 0.5)]).as_matrix()
         lateral = y_centre + rng.uniform(-0.01, 0.01)
-        origin = _place(wheel, roller, R, rng.uniform(-1e-3, 1e-3), lateral, rng.uniform(0, 1e-4))
+        origin = place(wheel, roller, R, rng.uniform(-1e-3, 1e-3), lateral, rng.uniform(0, 1e-4), samples=400)
         poses.append((R, origin, 0.0 if i % 2 == 0 else 2e-4))
     return poses
 
