@@ -166,9 +166,7 @@ class HilSimulation:
         gy = np.full(N_WHEELSETS, np.nan)
         wheel = np.empty(N_WHEELSETS)
         if self.model is not None:
-            truth = self.model.truth()
-            gy[:2] = truth.lateral_displacement
-            wheel[:2] = truth.wheel_speed
+            wheel[:2], gy[:2] = self.model.wheelset_states()
             wheel[2:] = self.virtual_rigs.wheel_speeds()
         else:
             wheel[:] = self.virtual_rigs.wheel_speeds()

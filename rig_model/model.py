@@ -838,12 +838,20 @@ class RigModel:
             speed, force = self.noise.apply(speed, force)
         return RigMeasurements(time, speed, force)
 
+    def wheelset_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(wheel spin speeds [rad/s], lateral displacements ``Gy`` [m, scaled]) of both wheelsets
+        in the current state: the part of :meth:`truth` the HIL loop records every tick, without
+        gathering the contact details."""
+        e = self._evaluation()
+        wheel_speed = np.array([e.v[k + 4] for k in self._ws_ode2])
+        gy = np.array([e.q[k + 1] + self._ws_ref[i][1] for i, k in enumerate(self._ws_ode2)])
+        return wheel_speed, gy
+
     def truth(self, t: float | None = None) -> RigTruth:
         """Ground truth of the current state (see :class:`rig_model.sensors.RigTruth`)."""
         e = self._evaluation()
         time = self.mbs.systemData.GetTime() if t is None else t
-        wheel_speed = np.array([e.v[k + 4] for k in self._ws_ode2])
-        gy = np.array([e.q[k + 1] + self._ws_ref[i][1] for i, k in enumerate(self._ws_ode2)])
+        wheel_speed, gy = self.wheelset_states()
         yaw = np.array([math.atan2(-r[0, 1], r[1, 1]) for r in e.rotation])  # of the axle
         normal = np.zeros(4)
         t_long = np.zeros(4)
