@@ -317,7 +317,6 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
     t = record["time"]
     i = cfg.metrics.wheelset
     t0, t1 = scenario.window
-    paths = []
     filtered = cfg.hil.filter.enabled
     panels = [
         ("torque_estimated_full", "without filter: $\\tilde C$"),
@@ -336,36 +335,62 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
         ax.legend(loc="lower right", fontsize=8)
     axes[0][0].set_ylabel("torque [N m]")
     fig.suptitle(f"{cfg.name}: real vs estimated torque (paper Figs 11, 14, 16)")
-    fig.tight_layout()
-    paths.append(out_dir / "torque.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    for k, name in ((0, "front"), (1, "rear")):
-        ax.plot(t, record["speed_error"][:, k], lw=0.7, label=f"{name} wheelset")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("speed error $e_\\omega$ [rad/s]")
-    ax.set_title(f"{cfg.name}: MDM rig speed error (paper Figs 12, 15, 17)", fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    paths.append(out_dir / "speed_error.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
-
+    paths = [_save(fig, out_dir / "torque.png")]
+    paths.append(
+        _rig_wheelset_plot(
+            out_dir / "speed_error.png",
+            t,
+            record["speed_error"][:, :2],
+            ("front", "rear"),
+            0.7,
+            "speed error $e_\\omega$ [rad/s]",
+            f"{cfg.name}: MDM rig speed error (paper Figs 12, 15, 17)",
+        )
+    )
     gy = record["gy_scaled"][:, :2]
     if np.all(np.isfinite(gy)):
-        fig, ax = plt.subplots(figsize=(6.5, 4.2))
-        for k, name in ((0, "front (anterior)"), (1, "rear (posterior)")):
-            ax.plot(t, 1e3 * gy[:, k], lw=0.8, label=f"{name} wheelset")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("lateral displacement $G_y$ [mm], scaled")
-        ax.set_title(f"{cfg.name}: wheelset lateral displacements (paper Fig. 13)", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        paths.append(out_dir / "lateral_displacement.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        paths.append(
+            _rig_wheelset_plot(
+                out_dir / "lateral_displacement.png",
+                t,
+                1e3 * gy,
+                ("front (anterior)", "rear (posterior)"),
+                0.8,
+                "lateral displacement $G_y$ [mm], scaled",
+                f"{cfg.name}: wheelset lateral displacements (paper Fig. 13)",
+            )
+        )
     return paths
+
+
+def _rig_wheelset_plot(
+    path: Path,
+    t: np.ndarray,
+    values: np.ndarray,
+    names: tuple[str, str],
+    linewidth: float,
+    ylabel: str,
+    title: str,
+) -> Path:
+    """One signal of the MDM rig's two wheelsets (``values`` (n, 2)) against time, saved to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for k, name in enumerate(names):
+        ax.plot(t, values[:, k], lw=linewidth, label=f"{name} wheelset")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def _save(fig, path: Path) -> Path:
+    """Lay out, write at 120 dpi and close ``fig``; returns ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
