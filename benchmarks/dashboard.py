@@ -2,31 +2,35 @@
 and the server's resident memory on a long session.
 
 Speed: runs the same scenario for the same simulated time, in the same chunks, headless
-(``HilSimulation.advance`` in a loop) and with the dashboard (``dashboard.app.serve``, pacing "as
-fast as possible", the UI thread updating scene, status, panels and tabs) with ``N`` clients:
+(``HilSimulation.advance`` in a loop) and with the dashboard (``dashboard.app.Dashboard``, pacing
+"as fast as possible", the UI thread updating scene, status, panels and tabs; ``--isolation``: the
+simulation in its own process, the dashboard's default, or in a thread of the server's process,
+sharing its interpreter lock) with ``N`` clients:
 ``--mode ws`` (default) websocket clients, each in its own process, that receive every message a
 page would get (the server's cost of a client, as with browsers on other machines);
 ``--mode chromium`` headless Chromium pages (Playwright, software WebGL, on this machine: their
 rendering competes with the simulation for the two cores). Rounds alternate headless and each
 client count so that other load on the machine hits all alike; the best of ``--repeat`` rounds
 is kept. Prints RTF = wall / simulated time, the ratio to headless (goals: <= 1.15 with one
-client, <= 1.3 with three), the CPU seconds of the process per simulated second (this hardly
-moves with other load; the ratio of wall times does), the scene update rate and what the
-clients received.
+client, <= 1.3 with three), the CPU seconds per simulated second of the dashboard's processes
+(server and simulation; this hardly moves with other load, the ratio of wall times does) and of
+the simulation's thread, the scene update rate and what the clients received.
 
 Memory (``--memory``): one websocket client connected, 2D backend, 600 s simulated as fast as
-possible; prints the server's resident memory (VmRSS) at start and at 60 s and 600 s of
-simulated time (the record and the trace history are bounded: the last 60 s).
+possible; prints the resident memory (VmRSS) of the server and of the simulation process at
+start and at 60 s and 600 s of simulated time (the record and the trace history are bounded: the
+last 60 s).
 
     .venv/bin/python benchmarks/dashboard.py [--backend 2d|3d] [--sim-time S] [--clients 0 1 3]
                                              [--mode ws|chromium] [--repeat R]
+                                             [--isolation process|thread]
     .venv/bin/python benchmarks/dashboard.py --memory [--memory-times 60 600]
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
+import os
 import shutil
 import subprocess
 import sys
@@ -37,7 +41,10 @@ from pathlib import Path
 # this script is named like the package it measures: keep its own folder off the import path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-from dashboard.app import serve  # noqa: E402
+import viser  # noqa: E402
+
+from dashboard.app import Dashboard  # noqa: E402
+from dashboard.session import Isolation  # noqa: E402
 from rollerrig.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
 from rollerrig.simulation import HilSimulation  # noqa: E402
 
@@ -74,12 +81,18 @@ def load_average() -> str:
     return Path("/proc/loadavg").read_text().split()[0]
 
 
-def rss_mb() -> float:
-    """Resident memory of this process [MB] (VmRSS of /proc/self/status)."""
-    for line in Path("/proc/self/status").read_text().splitlines():
+def rss_mb(pid: int | str = "self") -> float:
+    """Resident memory of process ``pid`` [MB] (VmRSS of /proc/PID/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
-    raise RuntimeError("no VmRSS in /proc/self/status")
+    raise RuntimeError(f"no VmRSS in /proc/{pid}/status")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU seconds of the running process ``pid`` so far (/proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def headless_rtf(path: str, overrides: list[str], sim_time: float) -> tuple[float, float]:
@@ -96,8 +109,6 @@ class Clients:
 
     def __init__(self, port: int, n: int, mode: str) -> None:
         self.procs: list[subprocess.Popen] = []
-        self.start = time.perf_counter()
-        self._cpu0 = self._children_cpu()
         self.pw = self.browser = None
         url = f"ws://127.0.0.1:{port}"
         if mode == "ws":
@@ -121,14 +132,13 @@ class Clients:
                 page.goto(f"http://127.0.0.1:{port}")
                 page.get_by_role("button", name="Start").wait_for(timeout=60_000)
 
-    @staticmethod
-    def _children_cpu() -> float:
-        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-        return usage.ru_utime + usage.ru_stime
+    def cpu(self) -> float:
+        """CPU seconds the websocket client processes have used so far (0 for Chromium pages)."""
+        return sum(cpu_seconds(proc.pid) for proc in self.procs)
 
-    def close(self) -> str:
+    def close(self, cpu_share: float) -> str:
         """Stop the pages (the websocket clients end with the server); what they received and
-        the CPU share the client processes took (CPU seconds per wall second, same 2 cores)."""
+        ``cpu_share``, the CPU seconds per wall second they took while measured."""
         if self.browser is not None:
             self.browser.close()
             self.pw.stop()
@@ -139,24 +149,31 @@ class Clients:
             received.append(out.split()[-1].replace(":", " messages, ") + " MB")
         if not self.procs:
             return "no client"
-        share = (self._children_cpu() - self._cpu0) / (time.perf_counter() - self.start)
-        return "; ".join(received) + f" (the client processes took {share:.2f} CPU s per wall s)"
+        return "; ".join(received) + f" (the client processes took {cpu_share:.2f} CPU s per wall s)"
 
 
 @dataclass
 class DashboardRun:
     rtf: float
-    cpu: float  # process CPU s per simulated s
+    cpu: float  # CPU s per simulated s of the dashboard's processes (server and simulation)
     sim_cpu: float  # simulation-thread CPU s per simulated s
     scene_hz: float
     received: str
 
 
+def dashboard_cpu(dash: Dashboard) -> float:
+    """CPU seconds so far of the dashboard: this process and, when it has one, the simulation's."""
+    pid = dash.session.pid
+    return time.process_time() + (cpu_seconds(pid) if pid is not None else 0.0)
+
+
 def dashboard_rtf(
-    path: str, overrides: list[str], sim_time: float, n_clients: int, mode: str
+    path: str, overrides: list[str], sim_time: float, n_clients: int, mode: str, isolation: Isolation
 ) -> DashboardRun:
-    server, dash = serve(path, port=0, block=False, overrides=overrides)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    dash = Dashboard(server, path, overrides, isolation=isolation)
     clients = None
+    share = 0.0
     try:
         clients = Clients(server.get_port(), n_clients, mode)
         session = dash.session
@@ -165,7 +182,8 @@ def dashboard_rtf(
         while session.snapshot().time < 0.1 * sim_time:  # warm-up
             time.sleep(0.01)
         t0, w0 = session.snapshot().time, time.perf_counter()
-        cpu0, sim_cpu0, frames0 = time.process_time(), session.thread_cpu, dash.frames
+        cpu0, sim_cpu0, frames0 = dashboard_cpu(dash), session.thread_cpu, dash.frames
+        clients0 = clients.cpu()
         while session.snapshot().time < sim_time and session.snapshot().state == "running":
             time.sleep(0.01)
         snap = session.snapshot()
@@ -173,12 +191,13 @@ def dashboard_rtf(
         if snap.error:
             raise SystemExit(f"simulation error: {snap.error}")
         simulated = snap.time - t0
-        cpu, sim_cpu = (time.process_time() - cpu0) / simulated, (session.thread_cpu - sim_cpu0) / simulated
+        cpu, sim_cpu = (dashboard_cpu(dash) - cpu0) / simulated, (session.thread_cpu - sim_cpu0) / simulated
+        share = (clients.cpu() - clients0) / wall
         scene_hz = (dash.frames - frames0) / wall
     finally:  # the websocket clients end with the server
         dash.close()
         server.stop()
-        received = clients.close() if clients is not None else ""
+        received = clients.close(share) if clients is not None else ""
     return DashboardRun(wall / simulated, cpu, sim_cpu, scene_hz, received)
 
 
@@ -191,10 +210,11 @@ def speed(args: argparse.Namespace) -> None:
     for _ in range(args.repeat):  # alternate, so that other load on the machine hits all alike
         headless.append(headless_rtf(args.scenario, overrides, sim_time))
         for n in args.clients:
-            runs[n].append(dashboard_rtf(args.scenario, overrides, sim_time, n, args.mode))
+            runs[n].append(dashboard_rtf(args.scenario, overrides, sim_time, n, args.mode, args.isolation))
     rtf_h, cpu_h = min(headless)
     print(f"scenario {Path(args.scenario).name}, backend {args.backend}, {sim_time} s simulated, "
-          f"{args.mode} clients, best of {args.repeat} alternating rounds")  # fmt: skip
+          f"{args.mode} clients, simulation in a {args.isolation}, "
+          f"best of {args.repeat} alternating rounds")  # fmt: skip
     print(
         "all rounds: RTF headless", [round(h[0], 3) for h in headless], f"(load average now {load_average()})"
     )
@@ -214,17 +234,24 @@ def speed(args: argparse.Namespace) -> None:
 def memory(args: argparse.Namespace) -> None:
     times = sorted(args.memory_times)
     overrides = ['backend="2d"', f"duration={times[-1]}"]
-    server, dash = serve(args.scenario, port=0, block=False, overrides=overrides)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    dash = Dashboard(server, args.scenario, overrides, isolation=args.isolation)
     clients = Clients(server.get_port(), 1, "ws")
+
+    def rss() -> str:
+        pid = dash.session.pid
+        sim = rss_mb(pid) if pid is not None else 0.0
+        return f"{rss_mb() + sim:8.1f} MB (server {rss_mb():.1f}, simulation process {sim:.1f})"
+
     try:
         session = dash.session
         time.sleep(1.0)  # the client has its initial state
         print(f"scenario {Path(args.scenario).name}, 2D backend, one websocket client, pacing fast")
-        print(f"RSS at start           {rss_mb():8.1f} MB")
+        print(f"RSS at start           {rss()}")
         session.set_pacing("fast")
         session.start()
         start = time.perf_counter()
-        while session.snapshot().state == "paused":  # the command reaches the simulation thread
+        while session.snapshot().state == "paused":  # the command reaches the simulation
             time.sleep(0.01)
         for t in times:
             while session.snapshot().time < t - 1e-9 and session.snapshot().state == "running":
@@ -233,11 +260,11 @@ def memory(args: argparse.Namespace) -> None:
             if snap.error:
                 raise SystemExit(f"simulation error: {snap.error}")
             wall = time.perf_counter() - start
-            print(f"RSS at t = {snap.time:6.1f} s   {rss_mb():8.1f} MB  (wall {wall:6.1f} s)")
+            print(f"RSS at t = {snap.time:6.1f} s   {rss()}  (wall {wall:6.1f} s)")
     finally:
         dash.close()
         server.stop()
-        print("client received:", clients.close(), f"(load average now {load_average()})")
+        print("client received:", clients.close(0.0), f"(load average now {load_average()})")
 
 
 def main() -> None:
@@ -248,6 +275,10 @@ def main() -> None:
     parser.add_argument("--clients", type=int, nargs="+", default=[0, 1, 3])
     parser.add_argument("--mode", choices=("ws", "chromium"), default="ws")
     parser.add_argument("--repeat", type=int, default=2, help="alternating rounds; the best of each is kept")
+    parser.add_argument(
+        "--isolation", choices=("process", "thread"), default="process",
+        help="where the dashboard runs the simulation (dashboard.session)",
+    )  # fmt: skip
     parser.add_argument("--memory", action="store_true", help="resident memory on a long 2D session instead")
     parser.add_argument("--memory-times", type=float, nargs="+", default=[60.0, 600.0])
     args = parser.parse_args()

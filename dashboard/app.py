@@ -5,7 +5,8 @@ starts a viser server (the page works offline, viser ships its client) and a :cl
 on the scenario (default Scenario 2 with the filter). The dashboard wires the parts together:
 
 * :mod:`dashboard.scenario_state` (file, overrides, rebuild parameters) and
-  :mod:`dashboard.session` (the simulation thread; it feeds the signal history);
+  :mod:`dashboard.session` (the simulation, in a process of its own; it feeds the signal
+  history);
 * :mod:`dashboard.layout` (control panel left, at-a-glance panel right, the 3D rig between),
   :mod:`dashboard.controls` (Run, Parameters, View tabs), :mod:`dashboard.status`;
 * the views: :mod:`dashboard.scene`, :mod:`dashboard.traces`, :mod:`dashboard.filter_band`,
@@ -14,7 +15,7 @@ on the scenario (default Scenario 2 with the filter). The dashboard wires the pa
 
 GUI callbacks only send commands to the session. All browser tabs see the same server-wide GUI
 and scene; closing one stops nothing, a page opened later gets the current state. Ctrl-C stops
-the UI thread, the simulation thread and the server.
+the UI thread, the simulation's process and the server.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 
 import viser
@@ -34,8 +36,8 @@ from dashboard.filter_band import CHANNELS as FILTER_CHANNELS
 from dashboard.history import Channel
 from dashboard.layout import GlancePanel, configure_page
 from dashboard.scenario_state import ScenarioState, chunk_quantum
-from dashboard.scene import RigGeometry, RigScene, split_contact_forces
-from dashboard.session import SimulationSession
+from dashboard.scene import ContactForce, RigGeometry, RigScene, split_contact_forces
+from dashboard.session import Isolation, Simulation, SimulationSession
 from dashboard.spectrum import CHANNELS as SPECTRUM_CHANNELS
 from dashboard.spectrum import SpectrumView, history_spectrum
 from dashboard.status import StatusView
@@ -65,13 +67,20 @@ CHANNELS: tuple[Channel, ...] = tuple(
 """Every channel a view reads from the history."""
 
 
+def scene_contacts(sim: Simulation, geometry: RigGeometry) -> list[ContactForce]:
+    """The session's contact adapter: the simulation's contacts split for the scene's arrows
+    (a module function, so that it pickles for the simulation process)."""
+    return split_contact_forces(sim.contacts(), geometry)
+
+
 class Dashboard:
     """The page of one server, driven by one :class:`SimulationSession` (module docstring).
 
     ``Dashboard(server, scenario_path, overrides)`` loads the scenario (``overrides``: ``--set``
     strings of :func:`rollerrig.scenario.load_scenario`, kept for every reset and scenario
-    change), starts the session (paused) and the UI thread. ``close()`` stops both (not the
-    server).
+    change), starts the session (paused; ``isolation``: the simulation in a process of its own,
+    the default, or in a thread, see :mod:`dashboard.session`) and the UI thread. ``close()``
+    stops both (not the server).
     """
 
     def __init__(
@@ -81,6 +90,7 @@ class Dashboard:
         overrides: Sequence[str] = (),
         scene_rate: float = SCENE_RATE_HZ,
         pacing: str = "realtime",
+        isolation: Isolation = "process",
     ) -> None:
         self.server = server
         self.state = ScenarioState(scenario_path, overrides, HISTORY_S)
@@ -88,12 +98,13 @@ class Dashboard:
         self.geometry = RigGeometry.from_configs(scenario.vehicle, scenario.rig)
         self.session = SimulationSession(
             self.state.make_simulation,
-            lambda sim: split_contact_forces(sim.contacts(), self.geometry),
+            partial(scene_contacts, geometry=self.geometry),
             quantum=chunk_quantum,
             duration=scenario.config.duration,
             pacing=pacing,
             channels=CHANNELS,
             history_seconds=HISTORY_S,
+            isolation=isolation,
         )
         self.frames = 0
         self._scene_version = -1

@@ -2,10 +2,11 @@
 
 :class:`SignalHistory` keeps the channels the views need (a channel is one column of a recorded
 signal, ``("torque_real_full", 0)`` = wheelset 1) for the last ``seconds`` of simulated time, at
-every HIL tick. The simulation thread feeds it after every chunk with the rows it has not seen
-(``HilSimulation.record_since``), so nothing grows with the run and no chunk copies the whole
-record; the UI thread reads windows of it. Both run under one lock; the readers copy or reduce
-what they need inside it (:meth:`SignalHistory.window`, :meth:`SignalHistory.decimated`).
+every HIL tick. The session feeds it after every chunk with the rows it has not seen
+(``HilSimulation.record_since``, sent by the simulation's process), so nothing grows with the
+run and no chunk copies the whole record; the UI thread reads windows of it. Both run under one
+lock; the readers copy or reduce what they need inside it (:meth:`SignalHistory.window`,
+:meth:`SignalHistory.decimated`).
 
 Storage: one array of ``2 x capacity`` rows filled from the top; when it is full the last
 ``capacity`` rows move to the top (once every ``capacity`` rows), so every window is one
@@ -64,7 +65,7 @@ def minmax_decimate(
 class SignalHistory:
     """The last ``seconds`` [s] of ``channels`` at every tick (``dt`` [s] the HIL sample time).
 
-    ``extend(first, signals)`` (simulation thread) appends the rows of ``signals`` (the dict of
+    ``extend(first, signals)`` (the session's receiving thread) appends the rows of ``signals`` (the dict of
     ``record_since``: ``"time"`` and every channel's signal) whose absolute index ``first + i``
     is new; ``window`` and ``decimated`` (any thread) read the last seconds.
     """

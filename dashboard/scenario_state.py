@@ -118,7 +118,7 @@ class ScenarioState:
 
     def make_simulation(self) -> HilSimulation:
         """A new simulation of the current scenario with the current rebuild parameters (the
-        session's factory: called in the simulation thread at start and on every reset)."""
+        session's factory: called in the simulation's process at start and on every reset)."""
         scenario = load_scenario(self.path, self.overrides + self.rebuild_overrides())
         rows = int(math.ceil(self.record_seconds / scenario.config.hil.dt)) + 1
         return HilSimulation(scenario, record_rows=rows)

@@ -9,8 +9,8 @@ A task's exception is shown in the page (``on_error``) and the loop goes on.
 
 All tasks due in one iteration run inside one ``atomic()`` block (viser's ``server.atomic``):
 their messages leave together, so the server's event loop wakes up and serialises once per
-iteration for each client instead of once per changed widget (each wake-up takes the GIL from
-the simulation thread).
+iteration for each client instead of once per changed widget (each wake-up takes the server
+process's interpreter lock).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Dashboard at the Python level: server, scene and GUI handles, simulation thread, parameters.
+"""Dashboard at the Python level: server, scene and GUI handles, the session (its simulation in a
+thread or a process), parameters.
 
 The 3D tests use the Scenario 2 smoke file for a few milliseconds (the Exudyn model is far slower
 than real time); the others use its 2D backend (``backend = "2d"``), which runs faster than real
@@ -11,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -373,21 +375,55 @@ def test_saved_parameters_load_as_a_scenario(dashboard_2d, tmp_path: Path) -> No
     assert saved.backend == "2d" and saved.duration == orig.duration
 
 
-def test_session_survives_a_failing_factory() -> None:
-    calls = []
+def smoke_2d() -> HilSimulation:
+    """A session factory (module level: it pickles by reference for the simulation process)."""
+    return HilSimulation(load_scenario(SMOKE, TWO_D))
 
-    def factory():
-        calls.append(1)
-        if len(calls) > 1:
-            raise RuntimeError("model build failed")
-        return HilSimulation(load_scenario(SMOKE, TWO_D))
 
-    session = SimulationSession(factory, lambda sim: [])
+def failing_factory() -> HilSimulation:
+    raise RuntimeError("model build failed")
+
+
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_session_survives_a_failing_factory(isolation: str) -> None:
+    session = SimulationSession(smoke_2d, lambda sim: [], isolation=isolation)
     try:
-        session.reset()
+        session.set_factory(failing_factory, None)
         snap = wait_for(lambda: (s := session.snapshot()).state == "error" and s)
-        assert "model build failed" in snap.error
+        assert "RuntimeError: model build failed" in snap.error
         assert session.alive
+        session.set_factory(smoke_2d, 0.05)  # and recovers with a good one
+        wait_for(lambda: (s := session.snapshot()).state == "paused" and s.error is None)
+        session.start()
+        wait_for(lambda: session.snapshot().state == "finished", timeout=60.0)
+        record = session.call(lambda sim: sim.record()).result(30.0)
+        assert session.history.total == len(record["time"]) == 50  # ticks at 0, 1, ..., 49 ms
+    finally:
+        session.close()
+    assert not session.alive
+
+
+def test_a_failing_first_build_raises_in_the_constructor() -> None:
+    with pytest.raises(RuntimeError, match="model build failed"):
+        SimulationSession(failing_factory, lambda sim: [], isolation="process")
+
+
+def test_process_session_runs_elsewhere_and_reports_its_death() -> None:
+    """``isolation="process"``: the simulation runs in another process (what a call sees), its
+    death (killed) shows in the snapshot, pending and later calls fail, close still works."""
+    session = SimulationSession(smoke_2d, lambda sim: [], isolation="process")
+    try:
+        assert session.pid is not None and session.pid != os.getpid()
+        assert session.call(lambda sim: os.getpid()).result(30.0) == session.pid
+        session.set_pacing("fast")
+        session.start()
+        wait_for(lambda: session.snapshot().time > 0.2)
+        os.kill(session.pid, signal.SIGKILL)
+        snap = wait_for(lambda: (s := session.snapshot()).state == "error" and s)
+        assert "simulation process ended unexpectedly" in snap.error
+        assert snap.time > 0.2  # the last state it published
+        with pytest.raises(RuntimeError, match="ended unexpectedly"):
+            session.call(lambda sim: sim.t).result(10.0)
     finally:
         session.close()
     assert not session.alive
