@@ -101,10 +101,17 @@ class AntiSkid:
 
     def step(self, u: AntiSkidInput) -> AntiSkidOutput:
         """Modulated torque from the demand ``C`` [N m] and the virtual wheelset/train motion."""
+        values = self.step_values(u.demand_full, u.omega, u.omega_dot, u.velocity, u.acceleration)
+        return AntiSkidOutput(*values)
+
+    def step_values(
+        self, demand_full: float, omega: float, omega_dot: float, velocity: float, acceleration: float
+    ) -> tuple[float, int, float, float, float]:
+        """:meth:`step` on plain floats: the fields of :class:`AntiSkidOutput` in order,
+        ``(torque_full, sliding, speed_error, acceleration_error, torque_limit_full)``."""
         c = self.config
-        demand_full = u.demand_full
-        e_v = u.omega * self.radius - u.velocity
-        e_a = u.omega_dot * self.radius - u.acceleration
+        e_v = omega * self.radius - velocity
+        e_a = omega_dot * self.radius - acceleration
         if self._sliding:
             sliding = 0 if (e_v < c.speed_release and e_a < c.acceleration_release) else 1
         else:
@@ -112,10 +119,10 @@ class AntiSkid:
         self._sliding = sliding
         limit = self._limit
         if demand_full <= 0.0:
-            return AntiSkidOutput(demand_full, sliding, e_v, e_a, limit)
+            return demand_full, sliding, e_v, e_a, limit
         applied = min(demand_full, limit)
         if sliding:
             self._limit = max(0.0, applied - c.rate_down * self.dt)
         elif limit < c.torque_max:
             self._limit = min(c.torque_max, limit + c.rate_up * self.dt)
-        return AntiSkidOutput(applied, sliding, e_v, e_a, limit)
+        return applied, sliding, e_v, e_a, limit

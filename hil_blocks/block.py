@@ -1,19 +1,24 @@
 """The interface every HIL block follows (Simulink discrete-block discipline, PathSim's blocks).
 
 A block is a small class built from its config section and the sample time ``dt``. It owns its
-state and has two methods:
+state and has these methods:
 
 * ``step(u)`` takes one input dataclass ``u`` (the block's ``...Input``) and returns one output
   dataclass (its ``...Output``): first the outputs from the current state and the input (direct
   feedthrough where the block has it), then the state update to the next sample. Each block's
   docstring says which of its outputs react to the input only one tick later.
+* ``step_values(...)``: the same step on plain floats, the input record's fields as arguments
+  and the output record's fields returned as a tuple in their order (``step`` wraps it; the
+  filters' ``step_all`` takes one sequence per field). :meth:`hil_blocks.diagram.HilDiagram.tick`
+  calls it, so a tick builds no records: a slotted dataclass costs about 0.15 us, a tuple
+  0.03 us, and a tick would build some 40.
 * ``reset()`` puts the state back to its initial value.
 
 Live changes (adhesion level, filter on/off, torque demand scale) are public methods of the block
 that owns the parameter (``WheelsetBlock.set_mu``, ``MultiStateFilter.set_enabled``,
 ``TorqueRamp.set_scale`` ...), never writes into a block from outside. The wiring of the blocks
 is :mod:`hil_blocks.diagram`. Inputs and outputs are ``dataclass(slots=True)`` records of plain
-floats (cheap to build every tick); treat them as values.
+floats; treat them as values.
 """
 
 from __future__ import annotations
@@ -31,4 +36,5 @@ class Block(Protocol[In, Out]):
         """Back to the initial state."""
 
     def step(self, u: In) -> Out:
-        """Outputs of this sample from the state and ``u``, then the state update."""
+        """Outputs of this sample from the state and ``u``, then the state update (the same as
+        ``Out(*self.step_values(*fields of u))``)."""

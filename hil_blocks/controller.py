@@ -135,10 +135,25 @@ class Controller:
     def step(self, u: ControllerInput) -> ControllerOutput:
         """Roller torque from the motor torque and ``T_sim`` (full scale), the reference and
         estimated wheel speeds and the measured roller speed."""
+        values = self.step_values(
+            u.motor_torque_full, u.tangential_force_full, u.omega_ws, u.omega_hat, u.omega_roller
+        )
+        return ControllerOutput(*values)
+
+    def step_values(
+        self,
+        motor_torque_full: float,
+        tangential_force_full: float,
+        omega_ws: float,
+        omega_hat: float,
+        omega_roller: float,
+    ) -> tuple[float, float, float, float, bool]:
+        """:meth:`step` on plain floats: the fields of :class:`ControllerOutput` in order,
+        ``(roller_torque_scaled, linear_term_scaled, switching_term_scaled, speed_error,
+        saturated)``."""
         cfg = self.config
-        u_cont = self.linear_term(u.motor_torque_full, u.tangential_force_full)
-        error = u.omega_ws - u.omega_hat
-        omega_roller = u.omega_roller
+        u_cont = self.linear_term(motor_torque_full, tangential_force_full)
+        error = omega_ws - omega_hat
         if cfg.boundary_layer > 0.0:
             s = max(-1.0, min(1.0, error / cfg.boundary_layer))
         else:
@@ -151,4 +166,4 @@ class Controller:
             u_lim = max(u_lim, 0.0)
         elif omega_roller >= self.omega_max:
             u_lim = min(u_lim, 0.0)
-        return ControllerOutput(u_lim, u_cont, u_disc, error, u_lim != torque)
+        return u_lim, u_cont, u_disc, error, u_lim != torque

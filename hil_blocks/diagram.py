@@ -45,14 +45,14 @@ from typing import Annotated, Any, Literal, Protocol
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from hil_blocks.adhesion import AdhesionConfig
-from hil_blocks.antiskid import AntiSkid, AntiSkidConfig, AntiSkidInput
-from hil_blocks.controller import Controller, ControllerConfig, ControllerInput
-from hil_blocks.estimator import EstimatorConfig, EstimatorInput, TorqueEstimator
+from hil_blocks.antiskid import AntiSkid, AntiSkidConfig
+from hil_blocks.controller import Controller, ControllerConfig
+from hil_blocks.estimator import EstimatorConfig, TorqueEstimator
 from hil_blocks.multistate_filter import FilterInput, FilterOutput, MultiStateFilter, MultiStateFilterConfig
 from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
-from hil_blocks.torque_demand import DemandInput, TorqueRamp, TorqueRampConfig
-from hil_blocks.virtual_train import TrainInput, VirtualTrain, VirtualTrainConfig
-from hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig, WheelsetInput
+from hil_blocks.torque_demand import TorqueRamp, TorqueRampConfig
+from hil_blocks.virtual_train import VirtualTrain, VirtualTrainConfig
+from hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig
 from rig_model.base.config import StrictModel
 from rig_model.base.rig import RigConfig
 from rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
@@ -100,6 +100,14 @@ class DisturbanceFilter(Protocol):
     def set_enabled(self, enabled: bool) -> None: ...
 
     def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]: ...
+
+    def step_values(
+        self,
+        torques_full: Sequence[float],
+        omegas: Sequence[float],
+        roller_angles: Sequence[float],
+        reference_torques_full: Sequence[float],
+    ) -> list[tuple[float, float, int, float, float]]: ...
 
 
 def disturbance_filter(config: FilterConfig, dt: float, channels: int) -> DisturbanceFilter:
@@ -255,61 +263,60 @@ class HilDiagram:
     # ------------------------------------------------------------------- one sample
     def tick(self, t: float) -> list[float]:
         """One HIL sample at ``t`` [s]: sensors -> blocks -> actuator torques (held); returns the
-        tick's row of signals (module docstring)."""
+        tick's row of signals (module docstring).
+
+        The blocks run through their ``step_values`` (``step`` on plain floats, no input or output
+        records built per tick)."""
         m = self.rig.measure()
-        n = N_WHEELSETS
         est = [
-            e.step(EstimatorInput(m.roller_speed[i], m.support_force[i]))
-            for i, e in enumerate(self.estimators)
+            e.step_values(w_rm, force)
+            for e, w_rm, force in zip(self.estimators, m.roller_speed, m.support_force, strict=True)
         ]
+        w_hat, _, torque_estimate, tangential_force_est = zip(*est, strict=True)
         applied = self._applied_full  # the torque the estimate reflects: held since the last tick
-        flt = self.filter.step_all(
-            [
-                FilterInput(e.torque_estimate_full, e.w_hat, m.roller_angle[i], applied[i])
-                for i, e in enumerate(est)
-            ]
-        )
-        train = self.train.step(TrainInput([e.tangential_force_full for e in est]))
-        demand = self.demand.step(DemandInput(t)).torque_full
+        flt = self.filter.step_values(torque_estimate, w_hat, m.roller_angle, applied)
+        _, velocity, acceleration, axle_loads, _, _ = self.train.step_values(tangential_force_est)
+        demand = self.demand.step_values(t)
         row = [t, demand]
-        motor_scaled, roller_scaled = [0.0] * n, [0.0] * n
-        for i in range(n):
-            e, f = est[i], flt[i]
-            c_hat, load = f.torque_filtered, train.axle_loads[i]
-            ws = self.wheelsets[i].step(WheelsetInput(c_hat, train.velocity, load))
-            asd = self.antiskids[i].step(
-                AntiSkidInput(demand, ws.omega, ws.omega_dot, train.velocity, train.acceleration)
+        motor_scaled, roller_scaled = [0.0] * N_WHEELSETS, [0.0] * N_WHEELSETS
+        phi_T, use_estimate = self.phi_T, self._use_estimate
+        for i in range(N_WHEELSETS):
+            c_hat, disturbance, band, amplitude, phase = flt[i]
+            load, w_hat_i = axle_loads[i], w_hat[i]
+            omega_ws, t_sim, omega_dot, relative_sliding, _ = self.wheelsets[i].step_values(
+                c_hat, velocity, load
             )
-            ctl = self.controllers[i].step(
-                ControllerInput(
-                    motor_torque_full=c_hat if self._use_estimate else asd.torque_full,
-                    tangential_force_full=ws.tangential_force_full,
-                    omega_ws=ws.omega,
-                    omega_hat=e.w_hat,
-                    omega_roller=-e.w_hat,  # the measured roller speed (noise included)
-                )
+            c_s, sliding, _, _, _ = self.antiskids[i].step_values(
+                demand, omega_ws, omega_dot, velocity, acceleration
             )
-            motor_scaled[i] = asd.torque_full / self.phi_T
-            roller_scaled[i] = ctl.roller_torque_scaled
-            applied[i] = asd.torque_full
+            u_roller, _, _, speed_error, _ = self.controllers[i].step_values(
+                c_hat if use_estimate else c_s,  # the motor torque of the linear term
+                t_sim,
+                omega_ws,
+                w_hat_i,
+                -w_hat_i,  # the measured roller speed (noise included)
+            )
+            motor_scaled[i] = c_s / phi_T
+            roller_scaled[i] = u_roller
+            applied[i] = c_s
             row += (
-                asd.torque_full,
-                e.torque_estimate_full,
+                c_s,
+                torque_estimate[i],
                 c_hat,
-                f.disturbance,
-                f.amplitude,
-                f.phase,
-                ws.omega,
-                e.w_hat,
-                ctl.speed_error,
-                asd.sliding,
-                f.band,
+                disturbance,
+                amplitude,
+                phase,
+                omega_ws,
+                w_hat_i,
+                speed_error,
+                sliding,
+                band,
                 load,
-                ctl.roller_torque_scaled,
-                ws.tangential_force_full,
-                e.tangential_force_full,
-                ws.relative_sliding,
+                u_roller,
+                t_sim,
+                tangential_force_est[i],
+                relative_sliding,
             )
         self.rig.apply(roller_scaled, motor_scaled)
-        row += (train.velocity, train.acceleration)
+        row += (velocity, acceleration)
         return row

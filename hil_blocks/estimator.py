@@ -165,11 +165,18 @@ class TorqueEstimator:
 
     def step(self, u: EstimatorInput) -> EstimatorOutput:
         """One tick from the measured roller speed [rad/s] and scaled support force [N]."""
-        w_rm, force = u.roller_speed, u.support_force_scaled
+        return EstimatorOutput(*self.step_values(u.roller_speed, u.support_force_scaled))
+
+    def step_values(
+        self, roller_speed: float, support_force_scaled: float
+    ) -> tuple[float, float, float, float]:
+        """:meth:`step` on plain floats: the fields of :class:`EstimatorOutput` in order,
+        ``(w_hat, dw_hat, torque_estimate_full, tangential_force_full)``."""
+        w_rm, force = roller_speed, support_force_scaled
         if not (math.isfinite(w_rm) and math.isfinite(force)):
             raise ValueError(f"TorqueEstimator.step: non-finite input w_rm={w_rm!r}, T_mis={force!r}")
         w_hat = -w_rm
         dw_hat = self._derivative(w_hat)
         t_hat_full = force * self._force_scale
         torque_full = t_hat_full * self.wheel_radius_full + self.wheelset_inertia_full * dw_hat
-        return EstimatorOutput(w_hat, dw_hat, torque_full, t_hat_full)
+        return w_hat, dw_hat, torque_full, t_hat_full

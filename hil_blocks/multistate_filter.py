@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -191,14 +192,14 @@ class _SosBank:
         self.z1[:] = 0.0
         self.z2[:] = 0.0
 
-    def tick(self, u: float | list[float]) -> NDArray[np.float64]:
-        """Feed ``u`` (one value, or one per channel) to every band; return the outputs of all
-        bands, channel-major (a view, copy to keep).
+    def tick(self, u: float | Sequence[float]) -> NDArray[np.float64]:
+        """Feed ``u`` (one value, or a list or tuple of one per channel) to every band; return the
+        outputs of all bands, channel-major (a view, copy to keep).
 
         Per section: ``y = b0 x + z1``, ``z1 <- b1 x - a1 y + z2``, ``z2 <- b2 x - a2 y``.
         """
         v, z1, z2, tmp = self._v, self.z1, self.z2, self._tmp
-        if isinstance(u, list):
+        if isinstance(u, list | tuple):
             self._input[:, 0] = u
             self._input[:] = self._input[:, :1]
         else:
@@ -450,22 +451,41 @@ class MultiStateFilter:
 
     def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
         """One tick of every channel (``inputs`` in channel order), one vectorised bank update."""
-        if len(inputs) != self.channels:
-            raise ValueError(f"MultiStateFilter.step_all: {self.channels} channels, got {len(inputs)} inputs")
-        torques = [u.torque_estimate_full for u in inputs]
-        for u in inputs:
-            if not (math.isfinite(u.torque_estimate_full) and math.isfinite(u.omega)):
+        values = self.step_values(
+            [u.torque_estimate_full for u in inputs],
+            [u.omega for u in inputs],
+            [u.roller_angle for u in inputs],
+            [u.reference_torque_full for u in inputs],
+        )
+        return [FilterOutput(*v) for v in values]
+
+    def step_values(
+        self,
+        torques_full: Sequence[float],
+        omegas: Sequence[float],
+        roller_angles: Sequence[float],
+        reference_torques_full: Sequence[float],
+    ) -> list[tuple[float, float, int, float, float]]:
+        """:meth:`step_all` on plain floats, one value per channel in each argument (the fields of
+        :class:`FilterInput`; the bank uses neither the roller angles nor the reference torques);
+        per channel the fields of :class:`FilterOutput` in order, ``(torque_filtered,
+        disturbance, band, amplitude, phase)``."""
+        if len(torques_full) != self.channels:
+            raise ValueError(
+                f"MultiStateFilter.step_all: {self.channels} channels, got {len(torques_full)} inputs"
+            )
+        for torque, omega in zip(torques_full, omegas, strict=True):
+            if not (math.isfinite(torque) and math.isfinite(omega)):
                 raise ValueError(
-                    f"MultiStateFilter.step: non-finite input torque_estimate={u.torque_estimate_full!r}, "
-                    f"omega={u.omega!r}"
+                    f"MultiStateFilter.step: non-finite input torque_estimate={torque!r}, omega={omega!r}"
                 )
-        outputs = self._bank.tick(torques if self.channels > 1 else torques[0])
+        outputs = self._bank.tick(torques_full if self.channels > 1 else torques_full[0])
         if not self.enabled:
-            return [FilterOutput(c, 0.0, NO_BAND) for c in torques]
+            return [(c, 0.0, NO_BAND, math.nan, math.nan) for c in torques_full]
         out = []
-        n_bands = self.n_bands
-        for i, u in enumerate(inputs):
-            band = self.select_band(u.omega)
+        n_bands, select_band = len(self.bands), self.select_band
+        for i, (torque, omega) in enumerate(zip(torques_full, omegas, strict=True)):
+            band = select_band(omega)
             disturbance = float(outputs[i * n_bands + band]) if band != NO_BAND else 0.0
-            out.append(FilterOutput(torques[i] - disturbance, disturbance, band))
+            out.append((torque - disturbance, disturbance, band, math.nan, math.nan))
         return out

@@ -91,6 +91,7 @@ Example::
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Annotated, Literal
 
 import numpy as np
@@ -176,22 +177,40 @@ class SynchronousCanceller:
 
     def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
         """One tick of every channel (``inputs`` in channel order)."""
-        if len(inputs) != self.channels:
+        values = self.step_values(
+            [u.torque_estimate_full for u in inputs],
+            [u.omega for u in inputs],
+            [u.roller_angle for u in inputs],
+            [u.reference_torque_full for u in inputs],
+        )
+        return [FilterOutput(*v) for v in values]
+
+    def step_values(
+        self,
+        torques_full: Sequence[float],
+        omegas: Sequence[float],
+        roller_angles: Sequence[float],
+        reference_torques_full: Sequence[float],
+    ) -> list[tuple[float, float, int, float, float]]:
+        """:meth:`step_all` on plain floats, one value per channel in each argument (the fields of
+        :class:`FilterInput`); per channel the fields of :class:`FilterOutput` in order,
+        ``(torque_filtered, disturbance, band, amplitude, phase)``."""
+        if len(torques_full) != self.channels:
             raise ValueError(
-                f"SynchronousCanceller.step_all: {self.channels} channels, got {len(inputs)} inputs"
+                f"SynchronousCanceller.step_all: {self.channels} channels, got {len(torques_full)} inputs"
             )
         harmonics, alpha, beta = self.config.harmonics, self._alpha, self._beta
         half_gain, inv_w2, enabled = 0.5 * harmonics * alpha, self._inv_w2, self.enabled
         out = []
-        for u, x, rate in zip(inputs, self._x, self._u, strict=True):
-            torque, omega, theta = u.torque_estimate_full, u.omega, u.roller_angle
+        signals = zip(torques_full, omegas, roller_angles, reference_torques_full, strict=True)
+        for (torque, omega, theta, reference), x, rate in zip(signals, self._x, self._u, strict=True):
             if not math.isfinite(torque * 0.0 + omega * 0.0 + theta * 0.0):  # NaN if any is inf/NaN
                 raise ValueError(
                     f"SynchronousCanceller.step: non-finite input torque_estimate={torque!r}, "
                     f"omega={omega!r}, roller_angle={theta!r}"
                 )
             s = omega * omega * inv_w2
-            residual = torque - u.reference_torque_full if self._use_reference else torque
+            residual = torque - reference if self._use_reference else torque
             if harmonics == 1:  # the default, written out: half the cost of the loop below
                 c, d = math.cos(theta), math.sin(theta)
                 prediction = s * (c * x[0] + d * x[1])
@@ -214,9 +233,9 @@ class SynchronousCanceller:
             amplitude = s * math.hypot(x[0], x[1])
             phase = math.atan2(x[0], x[1])  # a cos + b sin = amplitude sin(theta + phase)
             if enabled:
-                out.append(FilterOutput(torque - estimate, estimate, NO_BAND, amplitude, phase))
+                out.append((torque - estimate, estimate, NO_BAND, amplitude, phase))
             else:
-                out.append(FilterOutput(torque, 0.0, NO_BAND, amplitude, phase))
+                out.append((torque, 0.0, NO_BAND, amplitude, phase))
         return out
 
     def uncommanded_transfer(self, frequency_hz: ArrayLike, omega: float) -> NDArray[np.complex128]:

@@ -75,7 +75,11 @@ class TorqueRamp:
 
     def step(self, u: DemandInput) -> TorqueDemandOutput:
         """Demanded torque at time ``u.t`` [s]."""
+        return TorqueDemandOutput(self.step_values(u.t))
+
+    def step_values(self, t: float) -> float:
+        """:meth:`step` on a plain float: the demanded torque [N m, full scale] at ``t`` [s]."""
         c = self.config
-        ramp = 0.0 if u.t < c.delay else max(-c.limit, min(c.limit, c.slope * (u.t - c.delay)))
+        ramp = 0.0 if t < c.delay else max(-c.limit, min(c.limit, c.slope * (t - c.delay)))
         value = self.scale * ramp
-        return TorqueDemandOutput(max(-self.cap, min(self.cap, value)))
+        return max(-self.cap, min(self.cap, value))

@@ -198,7 +198,25 @@ class VirtualTrain:
 
     def step(self, u: TrainInput) -> VirtualTrainOutput:
         """Outputs at the current state with forces ``T_1..T_4`` [N], then advance by ``dt``."""
-        forces = u.tangential_forces_full
+        position, velocity, acceleration, loads, ws_velocities, ws_accelerations = self.step_values(
+            u.tangential_forces_full
+        )
+        return VirtualTrainOutput(
+            position=position,
+            velocity=velocity,
+            acceleration=acceleration,
+            axle_loads=tuple(loads),
+            wheelset_velocities=tuple(ws_velocities),
+            wheelset_accelerations=tuple(ws_accelerations),
+        )
+
+    def step_values(
+        self, tangential_forces_full: Sequence[float]
+    ) -> tuple[float, float, float, list[float], list[float], list[float]]:
+        """:meth:`step` on plain floats: the fields of :class:`VirtualTrainOutput` in order,
+        ``(position, velocity, acceleration, axle_loads, wheelset_velocities,
+        wheelset_accelerations)``, the last three as lists of 4."""
+        forces = tangential_forces_full
         if len(forces) != N_WHEELSETS:
             raise ValueError(f"VirtualTrain.step: expected 4 tangential forces, got {len(forces)}")
         n2 = 2 * self._n
@@ -206,11 +224,4 @@ class VirtualTrain:
         np.matmul(self._tick_matrix, self._zf, out=self._buf)
         self._zf[:n2] = self._buf[self._n_out :]
         y = self._buf[: self._n_out].tolist()
-        return VirtualTrainOutput(
-            position=y[0],
-            velocity=y[1],
-            acceleration=y[2],
-            axle_loads=tuple(y[3:7]),
-            wheelset_velocities=tuple(y[7:11]),
-            wheelset_accelerations=tuple(y[11:15]),
-        )
+        return y[0], y[1], y[2], y[3:7], y[7:11], y[11:15]

@@ -111,7 +111,13 @@ class WheelsetBlock:
     def step(self, u: WheelsetInput) -> WheelsetOutput:
         """Outputs at the current ``w``; then one linearly implicit Euler step, bounded to
         ``[0, w_max]``."""
-        motor_torque_full, velocity, axle_load_full = u.motor_torque_full, u.velocity, u.axle_load_full
+        return WheelsetOutput(*self.step_values(u.motor_torque_full, u.velocity, u.axle_load_full))
+
+    def step_values(
+        self, motor_torque_full: float, velocity: float, axle_load_full: float
+    ) -> tuple[float, float, float, float, float]:
+        """:meth:`step` on plain floats: the fields of :class:`WheelsetOutput` in order,
+        ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``."""
         omega = self._omega
         r = self.radius
         delta = relative_sliding(velocity, r, omega)
@@ -126,4 +132,4 @@ class WheelsetBlock:
             jac = -r * axle_load_full * mu_slope * ddelta_domega / self.inertia  # f'(w) < 0
             step /= 1.0 - self.dt * jac
         self._omega = min(self.config.omega_max, max(0.0, omega + step))
-        return WheelsetOutput(omega, force, omega_dot, delta, mu)
+        return omega, force, omega_dot, delta, mu
