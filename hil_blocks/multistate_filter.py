@@ -185,7 +185,13 @@ class _SosBank:
         # signal through the cascade: row 0 the input, row s + 1 the output of section s, so that
         # the section inputs are rows [0, S) and the section outputs rows [1, S] (views, no copy)
         self._v = np.zeros((self.n_sections + 1, self.n_columns))
-        self._input = self._v[0].reshape(channels, -1)  # row 0 per channel (a view)
+        self._x_in, self._y_out, self._output = self._v[:-1], self._v[1:], self._v[-1]
+        # row 0 as (n_bands, channels), a view: assigning one value per channel fills every band
+        self._input_by_band = self._v[0].reshape(channels, -1).T
+        # per section (b0, its input row, its output row, its z1 row): views made once, not per tick
+        self._sections = [
+            (self.b0[s], self._v[s], self._v[s + 1], self.z1[s]) for s in range(self.n_sections)
+        ]
         self._tmp = np.zeros_like(self.b0)
 
     def reset(self) -> None:
@@ -198,16 +204,14 @@ class _SosBank:
 
         Per section: ``y = b0 x + z1``, ``z1 <- b1 x - a1 y + z2``, ``z2 <- b2 x - a2 y``.
         """
-        v, z1, z2, tmp = self._v, self.z1, self.z2, self._tmp
-        if isinstance(u, list | tuple):
-            self._input[:, 0] = u
-            self._input[:] = self._input[:, :1]
+        x_in, y_out, z1, z2, tmp = self._x_in, self._y_out, self.z1, self.z2, self._tmp
+        if isinstance(u, (list, tuple)):
+            self._input_by_band[:] = u
         else:
-            v[0] = u
-        for s in range(self.n_sections):
-            np.multiply(self.b0[s], v[s], out=v[s + 1])
-            v[s + 1] += z1[s]
-        x_in, y_out = v[:-1], v[1:]
+            self._v[0] = u
+        for b0, x, y, z1_row in self._sections:
+            np.multiply(b0, x, out=y)
+            y += z1_row
         np.multiply(self.b1, x_in, out=z1)
         np.multiply(self.a1, y_out, out=tmp)
         z1 -= tmp
@@ -215,7 +219,7 @@ class _SosBank:
         np.multiply(self.b2, x_in, out=z2)
         np.multiply(self.a2, y_out, out=tmp)
         z2 -= tmp
-        return v[-1]
+        return self._output
 
 
 def _prototype_zpk(passband_ratio: float, ripple_db: float, stopband_db: float):
@@ -429,11 +433,11 @@ class MultiStateFilter:
     # ---------------------------------------------------------------- runtime
     def select_band(self, omega: float) -> int:
         """Band index holding ``|omega|`` [rad/s], or ``NO_BAND`` outside [omega_min, omega_max]."""
-        w = abs(omega)
-        if w == self._edges[-1]:
-            return self.n_bands - 1
-        i = bisect.bisect_right(self._edges, w) - 1
-        return i if 0 <= i < self.n_bands else NO_BAND
+        w, edges = abs(omega), self._edges
+        i = bisect.bisect_right(edges, w) - 1
+        if w == edges[-1]:
+            return i - 1
+        return i if 0 <= i < len(edges) - 1 else NO_BAND
 
     def reset(self) -> None:
         """Zero the state of every band-pass."""
@@ -483,9 +487,9 @@ class MultiStateFilter:
         if not self.enabled:
             return [(c, 0.0, NO_BAND, math.nan, math.nan) for c in torques_full]
         out = []
-        n_bands, select_band = len(self.bands), self.select_band
+        n_bands, select_band, output_of = len(self.bands), self.select_band, outputs.item
         for i, (torque, omega) in enumerate(zip(torques_full, omegas, strict=True)):
             band = select_band(omega)
-            disturbance = float(outputs[i * n_bands + band]) if band != NO_BAND else 0.0
+            disturbance = output_of(i * n_bands + band) if band != NO_BAND else 0.0
             out.append((torque - disturbance, disturbance, band, math.nan, math.nan))
         return out
