@@ -183,6 +183,9 @@ class VirtualTrain:
         self._n_out = n_out
         self._zf = np.zeros(2 * n + N_WHEELSETS + 1)
         self._buf = np.zeros(n_out + 2 * n)
+        # views into [z; T; 1] and [y; z_next], made once
+        self._z, self._forces = self._zf[: 2 * n], self._zf[2 * n : 2 * n + N_WHEELSETS]
+        self._outputs, self._next_state = self._buf[:n_out], self._buf[n_out:]
         self.reset()
 
     def reset(self) -> None:
@@ -194,7 +197,7 @@ class VirtualTrain:
     @property
     def state(self) -> np.ndarray:
         """Copy of ``[q, q']`` (positions from the initial nominal ones [m], velocities [m/s])."""
-        return self._zf[: 2 * self._n].copy()
+        return self._z.copy()
 
     def step(self, u: TrainInput) -> VirtualTrainOutput:
         """Outputs at the current state with forces ``T_1..T_4`` [N], then advance by ``dt``."""
@@ -219,9 +222,8 @@ class VirtualTrain:
         forces = tangential_forces_full
         if len(forces) != N_WHEELSETS:
             raise ValueError(f"VirtualTrain.step: expected 4 tangential forces, got {len(forces)}")
-        n2 = 2 * self._n
-        self._zf[n2 : n2 + N_WHEELSETS] = forces
+        self._forces[:] = forces
         np.matmul(self._tick_matrix, self._zf, out=self._buf)
-        self._zf[:n2] = self._buf[self._n_out :]
-        y = self._buf[: self._n_out].tolist()
+        self._z[:] = self._next_state
+        y = self._outputs.tolist()
         return y[0], y[1], y[2], y[3:7], y[7:11], y[11:15]

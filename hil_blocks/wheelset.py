@@ -43,7 +43,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, relative_sliding
+from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
 from rig_model.base.config import StrictModel
 from rig_model.base.vehicle import VehicleConfig
 
@@ -94,6 +94,7 @@ class WheelsetBlock:
         self.law = AdhesionLaw(adhesion)
         self.radius = vehicle.wheelset.nominal_wheel_radius
         self.inertia = vehicle.wheelset.Iyy + config.extra_inertia
+        self._omega_max = config.omega_max
         self.reset()
 
     def reset(self) -> None:
@@ -118,18 +119,19 @@ class WheelsetBlock:
     ) -> tuple[float, float, float, float, float]:
         """:meth:`step` on plain floats: the fields of :class:`WheelsetOutput` in order,
         ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``."""
-        omega = self._omega
-        r = self.radius
-        delta = relative_sliding(velocity, r, omega)
+        omega, r, inertia, dt = self._omega, self.radius, self.inertia, self.dt
+        # eq. (16) as hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
+        rolling = r * omega
+        speed = abs(velocity)
+        ref = max(abs(rolling), speed)
+        delta = 0.0 if ref == 0.0 else (rolling - velocity) / ref
         mu, mu_slope = self.law.mu_and_slope(delta)
         force = mu * axle_load_full
-        omega_dot = (motor_torque_full - force * r) / self.inertia
-        rolling = r * omega
-        ref = max(abs(rolling), abs(velocity))
-        step = self.dt * omega_dot
+        omega_dot = (motor_torque_full - force * r) / inertia
+        step = dt * omega_dot
         if ref > 0.0 and mu_slope > 0.0:
-            ddelta_domega = r / ref if abs(velocity) >= abs(rolling) else abs(velocity) * r / (ref * ref)
-            jac = -r * axle_load_full * mu_slope * ddelta_domega / self.inertia  # f'(w) < 0
-            step /= 1.0 - self.dt * jac
-        self._omega = min(self.config.omega_max, max(0.0, omega + step))
+            ddelta_domega = r / ref if speed >= abs(rolling) else speed * r / (ref * ref)
+            jac = -r * axle_load_full * mu_slope * ddelta_domega / inertia  # f'(w) < 0
+            step /= 1.0 - dt * jac
+        self._omega = min(self._omega_max, max(0.0, omega + step))
         return omega, force, omega_dot, delta, mu
