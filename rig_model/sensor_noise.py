@@ -93,11 +93,15 @@ class MeasurementNoise:
 
     def step(self) -> NoiseSample:
         """Noise to add to this tick's ``w_rm`` [rad/s] and ``T_mis`` [N, scaled]."""
+        return NoiseSample(*self.step_values())
+
+    def step_values(self) -> tuple[float, float]:
+        """:meth:`step` as plain floats ``(w_rm, t_mis)`` (the per-tick path of the sensors)."""
         if not self.config.enabled:
-            return NoiseSample(0.0, 0.0)
+            return 0.0, 0.0
         if self._next >= len(self._buffer[0]):
             self._buffer = (self._gain * self._filtered(self.BLOCK)).tolist()  # two lists of floats
             self._next = 0
         i = self._next
         self._next += 1
-        return NoiseSample(self._buffer[0][i], self._buffer[1][i])
+        return self._buffer[0][i], self._buffer[1][i]

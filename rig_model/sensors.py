@@ -78,9 +78,9 @@ class Sensors:
         speed, force = _floats(roller_speed), _floats(force)
         if self.enabled:
             for i, n in enumerate(self._noise):
-                sample = n.step()
-                speed[i] += sample.w_rm
-                force[i] += sample.t_mis
+                w_rm_noise, t_mis_noise = n.step_values()
+                speed[i] += w_rm_noise
+                force[i] += t_mis_noise
         self._last = RigMeasurements(time, speed, _floats(roller_angle), force)
         return self._last
 

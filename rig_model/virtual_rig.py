@@ -160,6 +160,7 @@ class VirtualRollerRig:
         self._f = config.creep_coefficient_scaled
         self._t_sat = config.friction * self.normal_load
         self._tol = config.newton_tolerance
+        self._v_min = config.min_rolling_speed
         self._k = self.wheel_radius**2 / self.wheel_inertia + self.roller_radius**2 / self.roller_inertia
         self.reset()
 
@@ -198,25 +199,18 @@ class VirtualRollerRig:
         """True ``T_mis`` [N, scaled]: the contact force plus the stand-in imbalance."""
         return self._force + self.imbalance_force
 
-    def _rolling_speed(self) -> float:
-        v = 0.5 * (abs(self._w * self.wheel_radius) + abs(self._w_roller * self.roller_radius))
-        return max(v, self.config.min_rolling_speed)
-
     def advance(self, motor_torque_scaled: float, roller_torque_scaled: float) -> None:
         """One backward-Euler sample with both torques held constant."""
         dt, r, R = self.dt, self.wheel_radius, self.roller_radius
         J_w, J_R = self.wheel_inertia, self.roller_inertia
-        v = self._rolling_speed()
-        s_pred = (
-            self._w * r
-            + self._w_roller * R
-            + dt * (r * motor_torque_scaled / J_w + R * roller_torque_scaled / J_R)
-        )
+        w, w_roller = self._w, self._w_roller
+        v = max(0.5 * (abs(w * r) + abs(w_roller * R)), self._v_min)  # rolling speed, frozen
+        s_pred = w * r + w_roller * R + dt * (r * motor_torque_scaled / J_w + R * roller_torque_scaled / J_R)
         # normalised creep x = f s / (v mu N): solve x + c g(x) = x_pred, c = dt k f / v, with
         # the SHE cubic g(x) = x - x|x|/3 + x^3/27 (|x| < 3), sign(x) beyond (inlined for speed)
-        t_sat = self._t_sat
-        scale = self._f / (v * t_sat)
-        c = dt * self._k * self._f / v
+        t_sat, f, tol = self._t_sat, self._f, self._tol
+        scale = f / (v * t_sat)
+        c = dt * self._k * f / v
         x_pred = s_pred * scale
         x = x_pred / (1.0 + c)  # linear (unsaturated) solution; Newton increases |x| from here
         g = x
@@ -229,14 +223,14 @@ class VirtualRollerRig:
                 gp = (1.0 - ax / 3.0) ** 2
             step = (x + c * g - x_pred) / (1.0 + c * gp)
             x -= step
-            if abs(step) <= self._tol:
+            if abs(step) <= tol:
                 break
         ax = abs(x)
         g = (1.0 if x > 0.0 else -1.0) if ax >= 3.0 else x * (1.0 - ax / 3.0 + x * x / 27.0)
         force = t_sat * g
-        self._angle += dt * self._w_roller  # encoder angle, with the speed at the sample start
-        self._w += dt * (motor_torque_scaled - r * force) / J_w
-        self._w_roller += dt * (roller_torque_scaled - R * force) / J_R
+        self._angle += dt * w_roller  # encoder angle, with the speed at the sample start
+        self._w = w + dt * (motor_torque_scaled - r * force) / J_w
+        self._w_roller = w_roller + dt * (roller_torque_scaled - R * force) / J_R
         self._force = force
 
 
