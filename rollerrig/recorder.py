@@ -14,7 +14,6 @@ given index on (a live view polls it after every chunk instead of copying the wh
 
 from __future__ import annotations
 
-from array import array
 from collections import deque
 
 import numpy as np
@@ -70,7 +69,10 @@ class Recorder:
         if max_rows is not None and max_rows < 1:
             raise ValueError(f"Recorder: max_rows must be >= 1 or None, got {max_rows!r}")
         self.max_rows = max_rows
-        self._blocks: deque[array] = deque([array("d")])
+        # blocks of BLOCK_ROWS rows allocated whole (a row is one copy into the last block, no
+        # growing buffer to reallocate), the last one filled up to _fill rows
+        self._blocks: deque[np.ndarray] = deque([np.empty((BLOCK_ROWS, ROW_WIDTH))])
+        self._fill = 0  # rows in the last block
         self._first = 0  # absolute index of the first kept row
         self._count = 0  # rows appended so far
 
@@ -87,21 +89,22 @@ class Recorder:
         """One tick: the diagram's row followed by the truth (gy, wheel speed, imbalance)."""
         if len(row) != ROW_WIDTH:
             raise ValueError(f"Recorder.append: a row has {ROW_WIDTH} values, got {len(row)}")
-        block = self._blocks[-1]
-        if len(block) >= BLOCK_ROWS * ROW_WIDTH:
-            block = array("d")
-            self._blocks.append(block)
+        if self._fill == BLOCK_ROWS:
+            self._blocks.append(np.empty((BLOCK_ROWS, ROW_WIDTH)))
+            self._fill = 0
             if self.max_rows is not None:
                 while (len(self._blocks) - 2) * BLOCK_ROWS >= self.max_rows:
                     self._blocks.popleft()
                     self._first += BLOCK_ROWS
-        block.extend(row)
+        self._blocks[-1][self._fill] = row
+        self._fill += 1
         self._count += 1
 
     def _data(self, start: int) -> np.ndarray:
         """Kept rows from absolute index ``start`` (>= :attr:`first_row`) on, one array."""
         skip_blocks, skip_rows = divmod(start - self._first, BLOCK_ROWS)
-        parts = [np.frombuffer(b, dtype=float).reshape(-1, ROW_WIDTH) for b in self._blocks]
+        parts = list(self._blocks)
+        parts[-1] = parts[-1][: self._fill]
         parts = parts[skip_blocks:]
         if not parts:
             return np.empty((0, ROW_WIDTH))
@@ -122,8 +125,7 @@ class Recorder:
         """The last tick's value of every signal (floats, or lists of 4); {} before the first."""
         if self._count == 0:
             return {}
-        block = self._blocks[-1]
-        row = block[len(block) - ROW_WIDTH :]
+        row = self._blocks[-1][self._fill - 1].tolist()
         return {
             name: ([row[c] for c in col] if isinstance(col, list) else row[col])
             for name, col in COLUMNS.items()
