@@ -303,6 +303,7 @@ class MultiStateFilter:
             raise ValueError(f"MultiStateFilter: channels must be >= 1, got {channels!r}")
         self.channels = channels
         self._bank = _SosBank(self.sos, channels)
+        self._first_columns = [i * self.n_bands for i in range(channels)]  # of each channel's bands
         self.enabled = cfg.enabled
 
     # ---------------------------------------------------------------- design
@@ -487,9 +488,9 @@ class MultiStateFilter:
         if not self.enabled:
             return [(c, 0.0, NO_BAND, math.nan, math.nan) for c in torques_full]
         out = []
-        n_bands, select_band, output_of = len(self.bands), self.select_band, outputs.item
-        for i, (torque, omega) in enumerate(zip(torques_full, omegas, strict=True)):
+        select_band, output_of, nan = self.select_band, outputs.item, math.nan
+        for first, torque, omega in zip(self._first_columns, torques_full, omegas, strict=True):
             band = select_band(omega)
-            disturbance = output_of(i * n_bands + band) if band != NO_BAND else 0.0
-            out.append((torque - disturbance, disturbance, band, math.nan, math.nan))
+            disturbance = output_of(first + band) if band != NO_BAND else 0.0
+            out.append((torque - disturbance, disturbance, band, nan, nan))
         return out
