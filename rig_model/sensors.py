@@ -33,11 +33,15 @@ from rig_model.config import SensorNoiseConfig
 from rig_model.sensor_noise import MeasurementNoise
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RigMeasurements:
     """Sensor outputs at ``time`` [s], one entry per wheelset of the rig (scaled values, noise
     included if enabled): ``roller_speed`` w_rm [rad/s about +y], ``roller_angle`` [rad about
-    +y, 0 at the start] and ``support_force`` T_mis [N]."""
+    +y, 0 at the start] and ``support_force`` T_mis [N].
+
+    A value: never change one (a second read at the same time returns the same record). Not
+    ``frozen``: a frozen dataclass costs 0.7 us to build instead of 0.2 us, and the 3D backend
+    builds three per HIL tick (:class:`rollerrig.hardware.CombinedRig`)."""
 
     time: float
     roller_speed: list[float]
