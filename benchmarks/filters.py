@@ -16,7 +16,7 @@ only when asked. Prints every figure and writes the plots to ``--out``:
   wheelset share 200 N m turning 0.2 % faster) at 150 rad/s; (b) a speed ramp over the whole
   range 62.8 -> 200 rad/s in 4 s with an unbalance ``A ~ w^2`` (300 N m at 150 rad/s).
   Plot ``filters_tracking.png``.
-* ``cost``: wall time of one ``step_all`` of 4 channels (one HIL tick) of each method.
+* ``cost``: wall time of one ``step_values`` of 4 channels (one HIL tick) of each method.
 * ``scenarios``: full 3D runs as shipped (8 s, window [3, 8] s, noise and uncertainty on) at each
   of ``--speeds`` (``hil.initial_omega``): Scenario 1 off / bank / canceller; Scenario 2 without
   imbalance, without filter, bank, canceller; the regulation-limit imbalance with bank and
@@ -26,6 +26,7 @@ only when asked. Prints every figure and writes the plots to ``--out``:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -155,7 +156,9 @@ def tracking(out: Path) -> None:
 # ----------------------------------------------------------------------------- cost
 def cost() -> None:
     inputs = [FilterInput(COMMANDED + 100.0 * k, 150.5, 0.1 * k, COMMANDED) for k in range(4)]
-    print("Cost of one HIL tick (step_all, 4 channels), best of 5 x 5000:")
+    # what HilDiagram.tick calls: step_values, one sequence per FilterInput field
+    fields = [[getattr(u, f.name) for u in inputs] for f in dataclasses.fields(FilterInput)]
+    print("Cost of one HIL tick (step_values, 4 channels), best of 5 x 5000:")
     for label, method in (
         ("bank", MultiStateFilter(MultiStateFilterConfig(), DT, 4)),
         ("canceller", SynchronousCanceller(SynchronousCancellerConfig(), DT, 4)),
@@ -165,7 +168,7 @@ def cost() -> None:
         for _ in range(5):
             t0 = time.perf_counter()
             for _ in range(5000):
-                method.step_all(inputs)
+                method.step_values(*fields)
             best = min(best, (time.perf_counter() - t0) / 5000)
         print(f"  {label:24s}: {best * 1e6:6.2f} us")
 

@@ -2,21 +2,15 @@
 
 Run: ``.venv/bin/python benchmarks/hil_tick.py``. Prints the wall time of one
 :meth:`hil_blocks.diagram.HilDiagram.tick` in the anti-skid phase (filter on and off), its
-per-block costs, one sample of the four 2D rigs, and the wall time per simulated second of the
-2D backend (Scenario 1 and 2 set-up).
+per-block costs (each block's ``step_values``, what the tick calls), one sample of the four 2D
+rigs, and the wall time per simulated second of the 2D backend (Scenario 1 and 2 set-up).
 """
 
 from __future__ import annotations
 
 import time
 
-from hil_blocks.antiskid import AntiSkidInput
-from hil_blocks.controller import ControllerInput
 from hil_blocks.diagram import HilConfig, HilDiagram
-from hil_blocks.estimator import EstimatorInput
-from hil_blocks.multistate_filter import FilterInput
-from hil_blocks.virtual_train import TrainInput
-from hil_blocks.wheelset import WheelsetInput
 from rig_model.config import load_rig, load_vehicle
 from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 from rollerrig.scenario import load_scenario
@@ -52,18 +46,17 @@ def tick_us(config: HilConfig) -> float:
 
 
 def block_costs() -> dict[str, float]:
+    """Cost of each block's ``step_values`` (what the tick calls) at the state after 1.5 s."""
     d, rigs = running(HilConfig())
     forces = [2000.0 / 0.46] * 4
     return {
-        "virtual train (1 per vehicle)": per_call_us(lambda: d.train.step(TrainInput(forces))),
-        "wheelset block": per_call_us(lambda: d.wheelsets[0].step(WheelsetInput(2000.0, 69.0, 1.07e5))),
-        "anti-skid": per_call_us(lambda: d.antiskids[0].step(AntiSkidInput(3000.0, 150.5, 0.1, 69.0, 0.05))),
-        "controller": per_call_us(
-            lambda: d.controllers[0].step(ControllerInput(2000.0, 4300.0, 150.5, 150.5, -150.5))
-        ),
-        "estimator": per_call_us(lambda: d.estimators[0].step(EstimatorInput(-150.5, 7.0))),
+        "virtual train (1 per vehicle)": per_call_us(lambda: d.train.step_values(forces)),
+        "wheelset block": per_call_us(lambda: d.wheelsets[0].step_values(2000.0, 69.0, 1.07e5)),
+        "anti-skid": per_call_us(lambda: d.antiskids[0].step_values(3000.0, 150.5, 0.1, 69.0, 0.05)),
+        "controller": per_call_us(lambda: d.controllers[0].step_values(2000.0, 4300.0, 150.5, 150.5, -150.5)),
+        "estimator": per_call_us(lambda: d.estimators[0].step_values(-150.5, 7.0)),
         "multi-state filter (4 channels, once per tick)": per_call_us(
-            lambda: d.filter.step_all([FilterInput(2000.0, 150.5)] * 4)
+            lambda: d.filter.step_values([2000.0] * 4, [150.5] * 4, [0.0] * 4, [0.0] * 4)
         ),
         "rig.measure (4 rigs)": per_call_us(rigs.measure),
         "one sample of the 4 rigs": per_call_us(lambda: rigs.advance(rigs.time + rigs.dt), n=2000),
@@ -81,7 +74,7 @@ def main() -> None:
     print("HIL tick (HilDiagram.tick, 4 wheelsets, dt = 1 ms), best of 5 x 1000:")
     print(f"  filter on : {tick_us(HilConfig()):7.1f} us")
     print(f"  filter off: {tick_us(HilConfig(filter={'enabled': False})):7.1f} us")
-    print("Per-block step cost [us] (x4 per tick except the train):")
+    print("Per-block step_values cost [us] (x4 per tick except the train):")
     for name, us in block_costs().items():
         print(f"  {name:32s} {us:6.1f}")
     print("2D backend, wall time per simulated second (ticks, rigs, recording):")
