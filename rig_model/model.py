@@ -264,7 +264,7 @@ class RigModel:
         beyond the solver config's limits; a non-finite state fails in :meth:`_evaluate`
         already); False once failed."""
         limits = self.config.solver
-        _, speed, gy = self._health
+        _, speed, gy = self._health.tolist()  # floats: cheaper to compare than numpy scalars
         if gy > limits.max_lateral_displacement:
             self._fail(
                 f"wheelset lateral displacement {gy:.4g} m exceeds "
