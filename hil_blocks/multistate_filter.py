@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -184,29 +185,33 @@ class _SosBank:
         # signal through the cascade: row 0 the input, row s + 1 the output of section s, so that
         # the section inputs are rows [0, S) and the section outputs rows [1, S] (views, no copy)
         self._v = np.zeros((self.n_sections + 1, self.n_columns))
-        self._input = self._v[0].reshape(channels, -1)  # row 0 per channel (a view)
+        self._x_in, self._y_out, self._output = self._v[:-1], self._v[1:], self._v[-1]
+        # row 0 as (n_bands, channels), a view: assigning one value per channel fills every band
+        self._input_by_band = self._v[0].reshape(channels, -1).T
+        # per section (b0, its input row, its output row, its z1 row): views made once, not per tick
+        self._sections = [
+            (self.b0[s], self._v[s], self._v[s + 1], self.z1[s]) for s in range(self.n_sections)
+        ]
         self._tmp = np.zeros_like(self.b0)
 
     def reset(self) -> None:
         self.z1[:] = 0.0
         self.z2[:] = 0.0
 
-    def tick(self, u: float | list[float]) -> NDArray[np.float64]:
-        """Feed ``u`` (one value, or one per channel) to every band; return the outputs of all
-        bands, channel-major (a view, copy to keep).
+    def tick(self, u: float | Sequence[float]) -> NDArray[np.float64]:
+        """Feed ``u`` (one value, or a list or tuple of one per channel) to every band; return the
+        outputs of all bands, channel-major (a view, copy to keep).
 
         Per section: ``y = b0 x + z1``, ``z1 <- b1 x - a1 y + z2``, ``z2 <- b2 x - a2 y``.
         """
-        v, z1, z2, tmp = self._v, self.z1, self.z2, self._tmp
-        if isinstance(u, list):
-            self._input[:, 0] = u
-            self._input[:] = self._input[:, :1]
+        x_in, y_out, z1, z2, tmp = self._x_in, self._y_out, self.z1, self.z2, self._tmp
+        if isinstance(u, (list, tuple)):
+            self._input_by_band[:] = u
         else:
-            v[0] = u
-        for s in range(self.n_sections):
-            np.multiply(self.b0[s], v[s], out=v[s + 1])
-            v[s + 1] += z1[s]
-        x_in, y_out = v[:-1], v[1:]
+            self._v[0] = u
+        for b0, x, y, z1_row in self._sections:
+            np.multiply(b0, x, out=y)
+            y += z1_row
         np.multiply(self.b1, x_in, out=z1)
         np.multiply(self.a1, y_out, out=tmp)
         z1 -= tmp
@@ -214,7 +219,7 @@ class _SosBank:
         np.multiply(self.b2, x_in, out=z2)
         np.multiply(self.a2, y_out, out=tmp)
         z2 -= tmp
-        return v[-1]
+        return self._output
 
 
 def _prototype_zpk(passband_ratio: float, ripple_db: float, stopband_db: float):
@@ -298,6 +303,7 @@ class MultiStateFilter:
             raise ValueError(f"MultiStateFilter: channels must be >= 1, got {channels!r}")
         self.channels = channels
         self._bank = _SosBank(self.sos, channels)
+        self._first_columns = [i * self.n_bands for i in range(channels)]  # of each channel's bands
         self.enabled = cfg.enabled
 
     # ---------------------------------------------------------------- design
@@ -428,11 +434,11 @@ class MultiStateFilter:
     # ---------------------------------------------------------------- runtime
     def select_band(self, omega: float) -> int:
         """Band index holding ``|omega|`` [rad/s], or ``NO_BAND`` outside [omega_min, omega_max]."""
-        w = abs(omega)
-        if w == self._edges[-1]:
-            return self.n_bands - 1
-        i = bisect.bisect_right(self._edges, w) - 1
-        return i if 0 <= i < self.n_bands else NO_BAND
+        w, edges = abs(omega), self._edges
+        i = bisect.bisect_right(edges, w) - 1
+        if w == edges[-1]:
+            return i - 1
+        return i if 0 <= i < len(edges) - 1 else NO_BAND
 
     def reset(self) -> None:
         """Zero the state of every band-pass."""
@@ -450,22 +456,41 @@ class MultiStateFilter:
 
     def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
         """One tick of every channel (``inputs`` in channel order), one vectorised bank update."""
-        if len(inputs) != self.channels:
-            raise ValueError(f"MultiStateFilter.step_all: {self.channels} channels, got {len(inputs)} inputs")
-        torques = [u.torque_estimate_full for u in inputs]
-        for u in inputs:
-            if not (math.isfinite(u.torque_estimate_full) and math.isfinite(u.omega)):
+        values = self.step_values(
+            [u.torque_estimate_full for u in inputs],
+            [u.omega for u in inputs],
+            [u.roller_angle for u in inputs],
+            [u.reference_torque_full for u in inputs],
+        )
+        return [FilterOutput(*v) for v in values]
+
+    def step_values(
+        self,
+        torques_full: Sequence[float],
+        omegas: Sequence[float],
+        roller_angles: Sequence[float],
+        reference_torques_full: Sequence[float],
+    ) -> list[tuple[float, float, int, float, float]]:
+        """:meth:`step_all` on plain floats, one value per channel in each argument (the fields of
+        :class:`FilterInput`; the bank uses neither the roller angles nor the reference torques);
+        per channel the fields of :class:`FilterOutput` in order, ``(torque_filtered,
+        disturbance, band, amplitude, phase)``."""
+        if len(torques_full) != self.channels:
+            raise ValueError(
+                f"MultiStateFilter.step_all: {self.channels} channels, got {len(torques_full)} inputs"
+            )
+        for torque, omega in zip(torques_full, omegas, strict=True):
+            if not (math.isfinite(torque) and math.isfinite(omega)):
                 raise ValueError(
-                    f"MultiStateFilter.step: non-finite input torque_estimate={u.torque_estimate_full!r}, "
-                    f"omega={u.omega!r}"
+                    f"MultiStateFilter.step: non-finite input torque_estimate={torque!r}, omega={omega!r}"
                 )
-        outputs = self._bank.tick(torques if self.channels > 1 else torques[0])
+        outputs = self._bank.tick(torques_full if self.channels > 1 else torques_full[0])
         if not self.enabled:
-            return [FilterOutput(c, 0.0, NO_BAND) for c in torques]
+            return [(c, 0.0, NO_BAND, math.nan, math.nan) for c in torques_full]
         out = []
-        n_bands = self.n_bands
-        for i, u in enumerate(inputs):
-            band = self.select_band(u.omega)
-            disturbance = float(outputs[i * n_bands + band]) if band != NO_BAND else 0.0
-            out.append(FilterOutput(torques[i] - disturbance, disturbance, band))
+        select_band, output_of, nan = self.select_band, outputs.item, math.nan
+        for first, torque, omega in zip(self._first_columns, torques_full, omegas, strict=True):
+            band = select_band(omega)
+            disturbance = output_of(first + band) if band != NO_BAND else 0.0
+            out.append((torque - disturbance, disturbance, band, nan, nan))
         return out

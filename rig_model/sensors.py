@@ -33,11 +33,15 @@ from rig_model.config import SensorNoiseConfig
 from rig_model.sensor_noise import MeasurementNoise
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RigMeasurements:
     """Sensor outputs at ``time`` [s], one entry per wheelset of the rig (scaled values, noise
     included if enabled): ``roller_speed`` w_rm [rad/s about +y], ``roller_angle`` [rad about
-    +y, 0 at the start] and ``support_force`` T_mis [N]."""
+    +y, 0 at the start] and ``support_force`` T_mis [N].
+
+    A value: never change one (a second read at the same time returns the same record). Not
+    ``frozen``: a frozen dataclass costs 0.7 us to build instead of 0.2 us, and the 3D backend
+    builds three per HIL tick (:class:`rollerrig.hardware.CombinedRig`)."""
 
     time: float
     roller_speed: list[float]
@@ -78,9 +82,9 @@ class Sensors:
         speed, force = _floats(roller_speed), _floats(force)
         if self.enabled:
             for i, n in enumerate(self._noise):
-                sample = n.step()
-                speed[i] += sample.w_rm
-                force[i] += sample.t_mis
+                w_rm_noise, t_mis_noise = n.step_values()
+                speed[i] += w_rm_noise
+                force[i] += t_mis_noise
         self._last = RigMeasurements(time, speed, _floats(roller_angle), force)
         return self._last
 
