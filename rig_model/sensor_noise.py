@@ -47,13 +47,17 @@ class MeasurementNoise:
     """Two independent channels of seeded, low-pass filtered Gaussian noise.
 
     Samples are generated in blocks of ``BLOCK`` ticks with ``scipy.signal.sosfilt`` (the filter
-    state carried from block to block), so a tick costs a buffer read.
+    state carried from block to block), so a tick costs a buffer read. The first block is made at
+    :meth:`reset`; each next one ``lead`` ticks before the current one runs out (0 <= lead <
+    ``BLOCK``), so that the generators of several wheelsets, given different leads, refill in
+    different ticks instead of all in one (a refill costs about 0.1-0.3 ms, the budget of a whole
+    HIL period is 1 ms). The lead changes when the work is done, not the sequence.
     """
 
     BLOCK = 1024
     """Samples generated per refill."""
 
-    def __init__(self, config: SensorNoiseConfig, dt: float, seed: int) -> None:
+    def __init__(self, config: SensorNoiseConfig, dt: float, seed: int, lead: int = 0) -> None:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"MeasurementNoise: dt must be a positive number of seconds, got {dt!r}")
         if config.cutoff_hz >= 0.5 / dt:
@@ -61,9 +65,12 @@ class MeasurementNoise:
                 f"MeasurementNoise: cutoff_hz = {config.cutoff_hz} must be below the Nyquist "
                 f"frequency 1 / (2 dt) = {0.5 / dt:g} Hz"
             )
+        if not 0 <= lead < self.BLOCK:
+            raise ValueError(f"MeasurementNoise: lead must be in [0, {self.BLOCK}) ticks, got {lead!r}")
         self.config = config
         self.dt = dt
         self.seed = seed
+        self._refill_at = self.BLOCK - lead  # index in the current block at which the next is made
         z, p, k = signal.butter(config.order, config.cutoff_hz, fs=1.0 / dt, output="zpk")
         self._sos = signal.zpk2sos(z, p, k)
         # variance of the filter output for unit white input: C P C^T + D^2, P = A P A^T + B B^T
@@ -78,18 +85,23 @@ class MeasurementNoise:
     def reset(self) -> None:
         """Restart the sequence from ``seed``; the filter state starts stationary (burn-in)."""
         self._rng = np.random.default_rng(self.seed)
-        self._zi = np.zeros((2, self._sos.shape[0], 2))  # (channel, section, state)
+        self._zi = np.zeros((self._sos.shape[0], 2, 2))  # (section, channel, state)
         self._filtered(self._n_burn)
         self._buffer: list[list[float]] = [[], []]
+        self._pending: list[list[float]] | None = None
         self._next = 0
+        if self.config.enabled:
+            self._buffer = self._block()
 
     def _filtered(self, n: int) -> NDArray[np.float64]:
         """``n`` new samples per channel of unit-white noise through the low-pass, shape (2, n)."""
         e = self._rng.standard_normal((2, n))
-        out = np.empty_like(e)
-        for ch in range(2):
-            out[ch], self._zi[ch] = signal.sosfilt(self._sos, e[ch], zi=self._zi[ch])
+        out, self._zi = signal.sosfilt(self._sos, e, axis=-1, zi=self._zi)
         return out
+
+    def _block(self) -> list[list[float]]:
+        """The next ``BLOCK`` samples, scaled: two lists of floats."""
+        return (self._gain * self._filtered(self.BLOCK)).tolist()
 
     def step(self) -> NoiseSample:
         """Noise to add to this tick's ``w_rm`` [rad/s] and ``T_mis`` [N, scaled]."""
@@ -99,9 +111,11 @@ class MeasurementNoise:
         """:meth:`step` as plain floats ``(w_rm, t_mis)`` (the per-tick path of the sensors)."""
         if not self.config.enabled:
             return 0.0, 0.0
-        if self._next >= len(self._buffer[0]):
-            self._buffer = (self._gain * self._filtered(self.BLOCK)).tolist()  # two lists of floats
-            self._next = 0
         i = self._next
-        self._next += 1
+        if i == self._refill_at:
+            self._pending = self._block()
+        if i == self.BLOCK:
+            self._buffer, self._pending = self._pending, None
+            i = 0
+        self._next = i + 1
         return self._buffer[0][i], self._buffer[1][i]

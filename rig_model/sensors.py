@@ -32,6 +32,9 @@ import numpy as np
 from rig_model.config import SensorNoiseConfig
 from rig_model.sensor_noise import MeasurementNoise
 
+REFILL_STAGGER = MeasurementNoise.BLOCK // 4
+"""Ticks between the noise refills of two consecutive wheelsets (of the four of a run)."""
+
 
 @dataclass(slots=True)
 class RigMeasurements:
@@ -52,13 +55,17 @@ class RigMeasurements:
 class Sensors:
     """The encoders and load cells of ``count`` wheelset-roller pairs: measurement noise
     (:class:`rig_model.sensor_noise.MeasurementNoise`, seeds ``noise.seed + first + i``, one sample
-    per ``sample_time``) added to the true values. Reading twice at the same state time gives the
+    per ``sample_time``; refills :data:`REFILL_STAGGER` ticks apart from one wheelset to the next)
+    added to the true values. Reading twice at the same state time gives the
     same sample (the noise belongs to the sample, not to the read)."""
 
     def __init__(self, noise: SensorNoiseConfig, sample_time: float, count: int, first: int = 0) -> None:
         self.enabled = noise.enabled
         self._noise = [
-            MeasurementNoise(noise, sample_time, seed=noise.seed + first + i) for i in range(count)
+            MeasurementNoise(
+                noise, sample_time, seed=noise.seed + first + i, lead=(first + i) * REFILL_STAGGER
+            )
+            for i in range(count)
         ]
         self._last: RigMeasurements | None = None
 

@@ -77,3 +77,39 @@ def test_bad_config():
         MeasurementNoise(SensorNoiseConfig(cutoff_hz=600.0), DT, seed=0)
     with pytest.raises(ValidationError):
         SensorNoiseConfig(w_rm_rms=-1.0)
+
+
+def test_refill_lead_staggers_the_work_not_the_sequence(monkeypatch):
+    """Generators with other leads give the same samples (over several blocks) and make their
+    blocks in other ticks; none in the first tick (the first block is made by reset)."""
+    cfg = SensorNoiseConfig(enabled=True)
+    n_ticks = 3 * MeasurementNoise.BLOCK + 5
+    made: dict[int, list[int]] = {}
+
+    def sequence(lead: int) -> np.ndarray:
+        noise = MeasurementNoise(cfg, dt=1e-3, seed=4, lead=lead)
+        original = noise._block
+        ticks = made.setdefault(lead, [])
+        now = [0]  # the tick being drawn
+
+        def counted():
+            ticks.append(now[0])
+            return original()
+
+        monkeypatch.setattr(noise, "_block", counted)
+        out = []
+        for tick in range(n_ticks):
+            now[0] = tick
+            out.append(noise.step_values())
+        return np.array(out)
+
+    # reference: the default lead (refill when a block runs out, as before leads existed)
+    reference = MeasurementNoise(cfg, dt=1e-3, seed=4)
+    expected = np.array([reference.step_values() for _ in range(n_ticks)])
+    for lead in (0, 1, 256, MeasurementNoise.BLOCK - 1):
+        assert np.array_equal(sequence(lead), expected)
+    block = MeasurementNoise.BLOCK
+    assert made[0] == [block, 2 * block, 3 * block]
+    assert made[256] == [block - 256, 2 * block - 256, 3 * block - 256]
+    with pytest.raises(ValueError, match="lead"):
+        MeasurementNoise(cfg, dt=1e-3, seed=4, lead=block)
