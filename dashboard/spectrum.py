@@ -2,8 +2,8 @@
 
 :func:`torque_spectrum` takes the last ``seconds`` of the front wheelset's estimated torque
 ``C~`` and filtered torque ``C_hat`` [N m, full scale] at the HIL sample rate and returns their
-power spectral densities (Welch: Hann segments of ``SEGMENT_S`` seconds, half overlap, linear
-detrend per segment, so the anti-skid's slow torque ramps do not smear into the band)
+power spectral densities (:func:`rollerrig.spectrum.welch_psd`, segments of ``SEGMENT_S``
+seconds)
 [(N m)^2 / Hz] with the wheel rotation frequency ``f_rot = mean(w_hat) / 2 pi`` [Hz] of the same
 seconds: the imbalance disturbance shows as a peak at ``f_rot`` in ``C~`` that the filter removes
 from ``C_hat``. :class:`SpectrumView` draws both on a log scale up to ``F_MAX_HZ``, with a marker
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 import viser.uplot as uplot
-from scipy import signal
 
 from dashboard.history import Channel, SignalHistory
+from rollerrig.spectrum import MIN_SAMPLES, welch_psd
 
 SPECTRUM_S = 4.0
 """Seconds of signal in one spectrum."""
@@ -55,14 +55,10 @@ def torque_spectrum(
     """Welch PSDs of ``estimated`` and ``filtered`` sampled at ``time`` (uniform, [s]) and the mean
     rotation frequency ``omega_hat / 2 pi`` (see the module docstring). Fewer than two segments'
     worth of samples gives an empty spectrum."""
-    n = len(time)
-    empty = np.zeros(0)
-    if n < 16 or not time[-1] > time[0]:
+    if len(time) < MIN_SAMPLES or not time[-1] > time[0]:
+        empty = np.zeros(0)
         return TorqueSpectrum(empty, empty, empty, math.nan, 0.0)
-    dt = (time[-1] - time[0]) / (n - 1)
-    nperseg = min(n, max(16, int(round(SEGMENT_S / dt))))
-    fs = 1.0 / dt
-    f, p = signal.welch(np.stack([estimated, filtered]), fs=fs, nperseg=nperseg, detrend="linear", axis=-1)
+    f, p = welch_psd(time, np.stack([estimated, filtered]), SEGMENT_S)
     keep = f <= F_MAX_HZ
     rotation = float(np.nanmean(np.abs(omega_hat))) / (2.0 * math.pi)
     return TorqueSpectrum(f[keep], p[0, keep], p[1, keep], rotation, float(time[-1] - time[0]))

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerrig.scenario import Scenario
+from rollerrig.spectrum import MIN_SAMPLES, welch_psd
 
 FILTER_NAMES = {"elliptic_bank": "multi-state filter", "synchronous": "synchronous canceller"}
 IMBALANCE_RANGE_HZ = (10.0, 31.8)  # paper 3.1.3: 62.8-200 rad/s
@@ -20,7 +21,9 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
     scale); with the filter on, side by side without (``C~``) and with it (``C_hat``).
     ``speed_error.png``: ``e_w`` of the MDM rig's front and rear wheelsets. ``lateral_displacement.png``:
     ``Gy`` of both rig wheelsets (scaled), when the rig has lateral motion (3D backend).
-    ``spectrum.png``: the paper's "uncoupled spectrum" check (3.4, Fig. 6), :func:`plot_spectrum`."""
+    ``spectrum.png``: the paper's "uncoupled spectrum" check (3.4, Fig. 6), :func:`plot_spectrum`,
+    when the metrics window holds at least ``MIN_SAMPLES`` samples (a run that failed before its
+    window has none; its metrics.json says so)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -61,7 +64,9 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
             f"{cfg.name}: MDM rig speed error (paper Figs 12, 15, 17)",
         )
     )
-    paths.append(plot_spectrum(out_dir / "spectrum.png", scenario, record))
+    in_window = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    if np.count_nonzero(in_window) >= MIN_SAMPLES:
+        paths.append(plot_spectrum(out_dir / "spectrum.png", scenario, record))
     gy = record["gy_scaled"][:, :2]
     if np.all(np.isfinite(gy)):
         paths.append(
@@ -79,20 +84,19 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
 
 
 def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray]) -> Path:
-    """Power spectral density (``scipy.signal.welch``, Hann segments of ``SPECTRUM_SEGMENT``,
-    shorter windows use one segment) of the real torque ``C_s``, the estimate ``C~`` and the
-    filtered ``C_hat`` of the evaluated wheelset over the metrics window, full scale: the paper's
-    "uncoupled spectrum" hypothesis (3.4, Fig. 6) made visible. Marked: the wheel rotation
-    frequency ``mean(w_hat) / 2 pi`` and its second harmonic, and the imbalance range."""
+    """Power spectral density (:func:`rollerrig.spectrum.welch_psd`, segments of
+    ``SPECTRUM_SEGMENT``, shorter windows use one segment) of the real torque ``C_s``, the
+    estimate ``C~`` and the filtered ``C_hat`` of the evaluated wheelset over the metrics window,
+    full scale: the paper's "uncoupled spectrum" hypothesis (3.4, Fig. 6) made visible. Marked:
+    the wheel rotation frequency ``mean(w_hat) / 2 pi`` and its second harmonic, and the
+    imbalance range. ValueError when the window holds too few samples."""
     import matplotlib.pyplot as plt
-    from scipy.signal import welch
 
     cfg = scenario.config
     i, dt = cfg.metrics.wheelset, cfg.hil.dt
     t = record["time"]
     t0, t1 = scenario.window
     mask = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    nperseg = min(int(mask.sum()), round(SPECTRUM_SEGMENT / dt))
     fig, ax = plt.subplots(figsize=(7.5, 4.4))
     ax.axvspan(*IMBALANCE_RANGE_HZ, color="0.92", zorder=0, label="imbalance range (paper 3.1.3)")
     series = [
@@ -102,9 +106,13 @@ def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray])
     if cfg.hil.filter.enabled:
         after = f"after the {FILTER_NAMES[cfg.hil.filter.kind]}: $\\hat C$"
         series.append(("torque_filtered_full", after, "tab:orange", 0.9))
-    for key, label, color, lw in series:
-        f, psd = welch(record[key][mask, i], fs=1.0 / dt, nperseg=nperseg, detrend="constant")
-        ax.loglog(f[1:], psd[1:], color=color, lw=lw, label=label)
+    try:
+        f, psd = welch_psd(t[mask], np.stack([record[key][mask, i] for key, *_ in series]), SPECTRUM_SEGMENT)
+    except ValueError as exc:
+        plt.close(fig)
+        raise ValueError(f"no spectrum of the metrics window [{t0:g}, {t1:g}] s: {exc}") from None
+    for (_, label, color, lw), psd_one in zip(series, psd, strict=True):
+        ax.loglog(f[1:], psd_one[1:], color=color, lw=lw, label=label)
     f_rot = float(np.mean(np.abs(record["omega_hat"][mask, i]))) / (2.0 * np.pi)
     for h, style in ((1, "--"), (2, ":")):
         ax.axvline(h * f_rot, color="k", ls=style, lw=0.8, label=f"{h} x rotation {h * f_rot:.1f} Hz")

@@ -4,7 +4,7 @@ For each folder written by ``rollerrig run`` the page holds: the metrics against
 ``[acceptance]`` table (:func:`rollerrig.metrics.check_acceptance`, pass/fail), every metric
 with its unit, the paper-style plots (the folder's PNG files; re-plotted from
 ``timeseries.csv`` with :func:`rollerrig.plots.plot_run` when missing), the spectrum of the
-estimated torque (the folder's ``spectrum.png``, else :func:`spectrum_png`), the config that
+estimated torque (the folder's ``spectrum.png``, else re-plotted the same way), the config that
 produced it (``config.toml``, ``vehicle.toml``, ``rig.toml``) and its provenance. With several
 folders a comparison table comes first: their key metrics side by side and the config keys in
 which they differ. Images are embedded (base64 PNG), styles inline: the file opens offline and
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import math
 import tempfile
@@ -23,9 +22,6 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
-
-import numpy as np
-from scipy.signal import welch
 
 from rig_model.base.config import ConfigError
 from rollerrig import __version__
@@ -42,8 +38,6 @@ PLOT_FILES = {
 }
 SPECTRUM_FILE = "spectrum.png"
 SPECTRUM_CAPTION = "PSD of the estimated torque before (C~) and after (C_hat) the filter (paper Fig. 6)"
-SPECTRUM_MAX_HZ = 100.0
-SPECTRUM_SEGMENT = 2048  # samples per Welch segment (2 s at 1 kHz), at most the window
 
 #: Units of the metrics of metrics.json (:mod:`rollerrig.metrics`), by flattened key.
 METRIC_UNITS = {
@@ -83,8 +77,6 @@ __all__ = [
     "format_value",
     "load_run",
     "render_report",
-    "spectrum_png",
-    "torque_spectrum",
     "write_report",
 ]
 
@@ -131,56 +123,6 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
-def torque_spectrum(
-    record: dict[str, np.ndarray], window: tuple[float, float], wheelset: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Welch PSD [(N m)^2/Hz] of the estimated torque before (``C~``, ``torque_estimated_full``)
-    and after the filter (``C_hat``, ``torque_filtered_full``) of ``wheelset`` over ``window``
-    [s], linear trend removed per segment (Hann, :data:`SPECTRUM_SEGMENT` samples at most), and
-    the wheel rotation frequency [Hz], mean ``w_hat / 2 pi`` in the window. The PSD integrates
-    to the variance of the detrended signal. Returns (f [Hz], psd C~, psd C_hat, f_rot)."""
-    t = record["time"]
-    mask = (t >= window[0] - 1e-12) & (t <= window[1] + 1e-12)
-    if np.count_nonzero(mask) < 16:
-        raise ValueError(f"metrics window {list(window)} s holds {np.count_nonzero(mask)} samples (< 16)")
-    fs = 1.0 / float(np.median(np.diff(t)))
-    nperseg = min(SPECTRUM_SEGMENT, int(np.count_nonzero(mask)))
-    spectra = []
-    for key in ("torque_estimated_full", "torque_filtered_full"):
-        f, psd = welch(record[key][mask, wheelset], fs=fs, nperseg=nperseg, detrend="linear")
-        spectra.append(psd)
-    f_rot = float(np.mean(record["omega_hat"][mask, wheelset]) / (2.0 * math.pi))
-    return f, spectra[0], spectra[1], f_rot
-
-
-def spectrum_png(record: dict[str, np.ndarray], scenario: Scenario) -> bytes:
-    """PNG of :func:`torque_spectrum` for the evaluated wheelset, 0-100 Hz, log scale, the wheel
-    rotation frequency marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    i = scenario.config.metrics.wheelset
-    f, psd_est, psd_filt, f_rot = torque_spectrum(record, scenario.window, i)
-    keep = (f > 0.0) & (f <= SPECTRUM_MAX_HZ)
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    ax.semilogy(f[keep], psd_est[keep], lw=1.0, label="estimated $\\tilde C$ (before the filter)")
-    ax.semilogy(f[keep], psd_filt[keep], lw=1.0, ls="--", label="filtered $\\hat C$")
-    ax.axvline(f_rot, color="tab:red", lw=0.8, label=f"wheel rotation {f_rot:.2f} Hz")
-    t0, t1 = scenario.window
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("PSD [(N m)$^2$/Hz], full scale")
-    ax.set_title(f"{scenario.config.name}: wheelset {i + 1}, window [{t0:g}, {t1:g}] s", fontsize=9)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    return buf.getvalue()
-
-
 def _read_json(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise ConfigError(f"{path}: file not found (not a folder written by 'rollerrig run')")
@@ -207,8 +149,9 @@ def load_run(folder: str | Path) -> RunResult:
     run = RunResult(folder, metrics, scenario, acceptance, texts)
     record = None
     csv = folder / "timeseries.csv"
-    wanted = [*PLOT_FILES, SPECTRUM_FILE]
-    if any(not (folder / name).is_file() for name in wanted):
+    figures = {**PLOT_FILES, SPECTRUM_FILE: SPECTRUM_CAPTION}
+    missing = [name for name in figures if not (folder / name).is_file()]
+    if missing:
         if csv.is_file():
             try:
                 record = read_timeseries(csv)
@@ -217,23 +160,17 @@ def load_run(folder: str | Path) -> RunResult:
         else:
             run.notes.append("timeseries.csv missing: plots that are not in the folder are not shown")
     replotted: dict[str, bytes] = {}
-    if record is not None and any(not (folder / name).is_file() for name in PLOT_FILES):
+    if record is not None and len(record["time"]) > 1:
         with tempfile.TemporaryDirectory() as tmp:
-            if len(record["time"]) > 1:
-                for path in plot_run(Path(tmp), scenario, record):
-                    replotted[path.name] = path.read_bytes()
-    for name, caption in PLOT_FILES.items():
+            for path in plot_run(Path(tmp), scenario, record):
+                replotted[path.name] = path.read_bytes()
+    for name, caption in figures.items():
         if (folder / name).is_file():
             run.figures.append((name, caption, (folder / name).read_bytes()))
         elif name in replotted:
             run.figures.append((name, caption + "; redrawn from timeseries.csv", replotted[name]))
-    if (folder / SPECTRUM_FILE).is_file():
-        run.figures.append((SPECTRUM_FILE, SPECTRUM_CAPTION, (folder / SPECTRUM_FILE).read_bytes()))
-    elif record is not None:
-        try:
-            run.figures.append((SPECTRUM_FILE, SPECTRUM_CAPTION, spectrum_png(record, scenario)))
-        except ValueError as exc:
-            run.notes.append(f"no spectrum: {exc}")
+        elif name == SPECTRUM_FILE and record is not None:
+            run.notes.append("no spectrum: the metrics window holds too few samples")
     return run
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import html
 import json
-import math
 import re
 import shutil
 import tomllib
@@ -23,7 +22,7 @@ import numpy as np
 import pytest
 
 from rollerrig.cli import main
-from rollerrig.report import PLOT_FILES, SPECTRUM_FILE, flatten, load_run, render_report, torque_spectrum
+from rollerrig.report import PLOT_FILES, SPECTRUM_FILE, flatten, load_run, render_report
 from rollerrig.results import read_timeseries, write_csv
 
 SHORT_2D = ["backend=2d", "duration=1.5", "metrics.window=[0.5, 1.5]"]
@@ -41,31 +40,6 @@ def runs(tmp_path_factory) -> list[Path]:
         assert main(["run", name, "--out", str(root / name), "--quiet", *_sets(SHORT_2D)]) == 0
         out.append(root / name)
     return out
-
-
-def _synthetic(amplitude: float, f_hz: float, ratio: float) -> dict[str, np.ndarray]:
-    t = np.arange(0.0, 4.0, 1e-3)
-    ramp = 2000.0 + 500.0 * t
-    one = np.ones((t.size, 4))
-    wave = amplitude * np.sin(2.0 * math.pi * f_hz * t)
-    return {
-        "time": t,
-        "torque_estimated_full": (ramp + wave)[:, None] * one,
-        "torque_filtered_full": (ramp + ratio * wave)[:, None] * one,
-        "omega_hat": np.full((t.size, 4), 2.0 * math.pi * f_hz),
-    }
-
-
-def test_torque_spectrum_of_a_sinusoid() -> None:
-    amplitude, f_hz = 300.0, 24.3
-    f, psd_est, psd_filt, f_rot = torque_spectrum(_synthetic(amplitude, f_hz, 0.1), (1.0, 4.0), 0)
-    assert f_rot == pytest.approx(f_hz)
-    assert abs(f[np.argmax(psd_est)] - f_hz) <= f[1]
-    df = f[1] - f[0]
-    assert np.sum(psd_est) * df == pytest.approx(amplitude**2 / 2.0, rel=0.03)  # the ramp is detrended
-    assert np.sum(psd_filt) * df == pytest.approx((0.1 * amplitude) ** 2 / 2.0, rel=0.03)
-    with pytest.raises(ValueError, match="holds"):
-        torque_spectrum(_synthetic(amplitude, f_hz, 0.1), (5.0, 6.0), 0)
 
 
 def test_timeseries_reads_back(tmp_path: Path) -> None:
@@ -125,6 +99,21 @@ def test_missing_plots_are_redrawn(runs: list[Path], tmp_path: Path) -> None:
     (folder / SPECTRUM_FILE).unlink()
     bare = load_run(folder)
     assert bare.figures == [] and any("timeseries.csv missing" in n for n in bare.notes)
+
+
+def test_a_run_that_stopped_before_its_window_has_no_spectrum(runs: list[Path], tmp_path: Path) -> None:
+    """A record that ends before the metrics window (a run that failed early): the other plots
+    are redrawn, the spectrum is not, and the page says why."""
+    folder = tmp_path / "stopped"
+    shutil.copytree(runs[1], folder)
+    record = read_timeseries(folder / "timeseries.csv")
+    early = {name: values[record["time"] < 0.4] for name, values in record.items()}  # window [0.5, 1.5]
+    write_csv(folder / "timeseries.csv", early)
+    for png in folder.glob("*.png"):
+        png.unlink()
+    run = load_run(folder)
+    assert {name for name, _, _ in run.figures} == {"torque.png", "speed_error.png"}
+    assert "no spectrum: the metrics window holds too few samples" in run.notes
 
 
 def test_bad_input_keeps_an_existing_report(runs: list[Path], tmp_path: Path, capsys) -> None:
