@@ -96,18 +96,25 @@ def _file_digest(name: str | None) -> str | None:
     return "sha256:" + hashlib.sha256(resolve_data_path(name).read_bytes()).hexdigest()
 
 
-def config_hash(scenario: Scenario) -> str:
-    """``sha256:<hex>`` of what decides a run: the resolved scenario (every default filled in,
-    the ``--set`` overrides applied), the vehicle and the rig parameters, and the contents of
-    their profile files, as canonical JSON (sorted keys). File names and locations do not enter:
-    a results folder's ``config.toml`` run again gives the same hash."""
+def decisive_config(scenario: Scenario) -> dict[str, Any]:
+    """What decides a run, as plain data: the resolved scenario (every default filled in, the
+    ``--set`` overrides applied), the vehicle and the rig parameters, with each profile file
+    given by the SHA-256 of its contents instead of its name (:func:`config_hash`,
+    ``rollerrig.sweep.run_id``)."""
     cfg = scenario.config.model_dump(mode="json")
     del cfg["vehicle"], cfg["rig"]
     vehicle = scenario.vehicle.model_dump(mode="json")
     vehicle["wheel_profile"]["file"] = _file_digest(scenario.vehicle.wheel_profile.file)
     rig = scenario.rig.model_dump(mode="json")
     rig["roller"]["profile"]["file"] = _file_digest(scenario.rig.roller.profile.file)
-    text = json.dumps({"scenario": cfg, "vehicle": vehicle, "rig": rig}, sort_keys=True)
+    return {"scenario": cfg, "vehicle": vehicle, "rig": rig}
+
+
+def config_hash(scenario: Scenario) -> str:
+    """``sha256:<hex>`` of :func:`decisive_config` as canonical JSON (sorted keys). File names
+    and locations do not enter: a results folder's ``config.toml`` run again gives the same
+    hash, an edited profile file another."""
+    text = json.dumps(decisive_config(scenario), sort_keys=True)
     return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -63,6 +63,7 @@ from scipy.stats import qmc
 
 from rig_model.base.vehicle import N_WHEELSETS
 from rig_model.config import DATA_DIR, ConfigError, StrictModel, read_toml, validate_dict
+from rollerrig.provenance import decisive_config
 from rollerrig.results import toml_value
 from rollerrig.scenario import Scenario, load_scenario, parse_override, resolve_scenario_path
 
@@ -233,14 +234,14 @@ class Sweep:
 
 
 def run_id(scenario: Scenario) -> str:
-    """Stable id of a run (16 hex digits of a SHA-256): the resolved scenario with every default,
-    vehicle and rig as canonical JSON (sorted keys, ``repr`` floats), without ``[output]``,
-    which only says what is written. Equal on any machine for the same configuration."""
-    cfg = scenario.config.model_dump(mode="json")
-    cfg.pop("output")
-    cfg["vehicle"] = scenario.vehicle.model_dump(mode="json")
-    cfg["rig"] = scenario.rig.model_dump(mode="json")
-    text = json.dumps(cfg, sort_keys=True, separators=(",", ":"))
+    """Stable id of a run (16 hex digits of a SHA-256): what decides it
+    (:func:`rollerrig.provenance.decisive_config`: the resolved scenario, vehicle and rig, the
+    profile files by their contents) as canonical JSON (sorted keys, ``repr`` floats), without
+    ``[output]``, which only says what is written. Equal on any machine for the same
+    configuration; an edited profile file makes its runs new ones on resume."""
+    content = decisive_config(scenario)
+    content["scenario"].pop("output")
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -156,6 +156,18 @@ def test_run_id_is_stable_across_processes_and_ignores_output() -> None:
     assert run_id(load_scenario(s.base, [*run.overrides, "hil.adhesion.mu_static=0.031"])) != run.run_id
 
 
+def test_run_id_follows_profile_contents_not_names(tmp_path: Path) -> None:
+    """A working folder's copy of a scenario keeps the ids of the shipped one; an edited profile
+    file gives new ids (a resumed campaign runs them again)."""
+    assert main(["init", str(tmp_path / "w")]) == 0
+    copy = tmp_path / "w" / "scenarios" / "scenario1_hunting_smoke.toml"
+    shipped = run_id(load_scenario("scenario1_hunting_smoke"))
+    assert run_id(load_scenario(copy)) == shipped
+    profile = tmp_path / "w" / "profiles" / "uic60_true.prr"
+    profile.write_text(profile.read_text() + "\n")
+    assert run_id(load_scenario(copy)) != shipped
+
+
 BAD = {
     "unknown sweep key": (BASE + "grids = {}\n", "[grids] unknown key"),
     "missing scenario": ('name = "t"\n', "[scenario] Field required"),
