@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -162,6 +162,31 @@ class BandReport:
     """max over the slow band of | |1 - H| - 1 |."""
 
 
+class RecordSteps:
+    """``step`` and ``step_all`` of a disturbance filter on :class:`FilterInput` and
+    :class:`FilterOutput` records, over its ``step_values`` (one sequence per input field, one
+    output tuple per channel; :mod:`hil_blocks.block`)."""
+
+    step_values: Callable[
+        [Sequence[float], Sequence[float], Sequence[float], Sequence[float]],
+        list[tuple[float, float, int, float, float]],
+    ]
+
+    def step(self, u: FilterInput) -> FilterOutput:
+        """One tick of a one-channel filter."""
+        return self.step_all([u])[0]
+
+    def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
+        """One tick of every channel (``inputs`` in channel order)."""
+        values = self.step_values(
+            [u.torque_estimate_full for u in inputs],
+            [u.omega for u in inputs],
+            [u.roller_angle for u in inputs],
+            [u.reference_torque_full for u in inputs],
+        )
+        return [FilterOutput(*v) for v in values]
+
+
 class _SosBank:
     """All biquads of all bands of ``channels`` independent channels in direct form II
     transposed, one vectorised update per tick.
@@ -253,7 +278,7 @@ def _window_half_ratio(zpk, gain_tol: float, phase_tol_deg: float) -> float:
     return optimize.brentq(lambda x: float(excess(x)[0]), grid[i - 1], grid[i], xtol=1e-13)
 
 
-class MultiStateFilter:
+class MultiStateFilter(RecordSteps):
     """Bank of 6th-order elliptic band-passes with a speed-driven selector (paper 3.4, Fig 10).
 
     ``MultiStateFilter(config, dt, channels)``; ``bands`` lists the sub-bands ``(low, high)``
@@ -448,21 +473,6 @@ class MultiStateFilter:
         """Subtract the selected band's output (True) or pass ``C~`` through (False); the bank
         keeps running either way."""
         self.enabled = bool(enabled)
-
-    def step(self, u: FilterInput) -> FilterOutput:
-        """One tick of a one-channel filter: run all band-passes on ``C~`` [N m], subtract the
-        one selected by ``omega`` (direct feedthrough) when enabled."""
-        return self.step_all([u])[0]
-
-    def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
-        """One tick of every channel (``inputs`` in channel order), one vectorised bank update."""
-        values = self.step_values(
-            [u.torque_estimate_full for u in inputs],
-            [u.omega for u in inputs],
-            [u.roller_angle for u in inputs],
-            [u.reference_torque_full for u in inputs],
-        )
-        return [FilterOutput(*v) for v in values]
 
     def step_values(
         self,

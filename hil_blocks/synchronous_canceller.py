@@ -79,6 +79,7 @@ mid-run starts from current estimates.
 Example::
 
     >>> import math
+    >>> from hil_blocks.multistate_filter import FilterInput
     >>> c = SynchronousCanceller(SynchronousCancellerConfig(), dt=1e-3)
     >>> for k in range(2000):        # 300 N m at 150 rad/s on top of 2 kN m of commanded torque
     ...     theta = -150.0 * k * 1e-3
@@ -98,7 +99,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
-from hil_blocks.multistate_filter import NO_BAND, FilterInput, FilterOutput
+from hil_blocks.multistate_filter import NO_BAND, RecordSteps
 from rig_model.base.config import StrictModel
 
 LOW_SPEED_SCALE = 1e-4
@@ -126,7 +127,7 @@ class SynchronousCancellerConfig(StrictModel):
     )
 
 
-class SynchronousCanceller:
+class SynchronousCanceller(RecordSteps):
     """Alpha-beta harmonic tracker of the imbalance disturbance for ``channels`` wheelsets (see
     the module docstring). Same contract as :class:`hil_blocks.multistate_filter.MultiStateFilter`:
     ``step(u)`` for one channel, ``step_all(inputs)`` for all, outputs :class:`FilterOutput` with
@@ -170,20 +171,6 @@ class SynchronousCanceller:
         """Subtract the estimated disturbance (True) or pass ``C~`` through (False); the
         estimate keeps tracking either way."""
         self.enabled = bool(enabled)
-
-    def step(self, u: FilterInput) -> FilterOutput:
-        """One tick of a one-channel canceller."""
-        return self.step_all([u])[0]
-
-    def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]:
-        """One tick of every channel (``inputs`` in channel order)."""
-        values = self.step_values(
-            [u.torque_estimate_full for u in inputs],
-            [u.omega for u in inputs],
-            [u.roller_angle for u in inputs],
-            [u.reference_torque_full for u in inputs],
-        )
-        return [FilterOutput(*v) for v in values]
 
     def step_values(
         self,
