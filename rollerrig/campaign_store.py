@@ -37,6 +37,7 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from rig_model.config import ConfigError
+from rollerrig.results import flatten
 from rollerrig.sweep import PlannedRun, Sweep
 
 RUNS_DIR = "runs"
@@ -54,26 +55,9 @@ __all__ = [
     "TABLE_PARQUET",
     "CampaignStore",
     "finished_ids",
-    "flatten",
     "read_table",
     "table_row",
 ]
-
-
-def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested dicts and lists as one level of dotted keys: ``{"a": {"b": 1}, "w": [0, 2]}`` ->
-    ``{"a.b": 1, "w.0": 0, "w.1": 2}`` (every metric of a metrics.json becomes a column,
-    whatever it holds)."""
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(flatten(value, name + "."))
-        elif isinstance(value, list | tuple):
-            out.update(flatten({str(k): v for k, v in enumerate(value)}, name + "."))
-        else:
-            out[name] = value
-    return out
 
 
 def table_row(run: PlannedRun, info: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
@@ -81,7 +65,7 @@ def table_row(run: PlannedRun, info: dict[str, Any], metrics: dict[str, Any]) ->
     name), :data:`RUN_COLUMNS` from ``run.json`` and every metric as ``metrics.<dotted key>``."""
     row: dict[str, Any] = {"run_id": run.run_id, "index": run.index, **run.axes}
     row.update({k: info.get(k) for k in RUN_COLUMNS})
-    row.update({f"metrics.{k}": v for k, v in flatten(metrics).items()})
+    row.update({f"metrics.{k}": v for k, v in flatten(metrics, lists=True).items()})
     return row
 
 

@@ -27,7 +27,7 @@ from rig_model.base.config import ConfigError
 from rollerrig import __version__
 from rollerrig.metrics import check_acceptance
 from rollerrig.plots import plot_run
-from rollerrig.results import read_timeseries
+from rollerrig.results import flatten, read_timeseries
 from rollerrig.scenario import Scenario, load_scenario
 
 #: The plots of a results folder, in page order, with their captions (paper figures).
@@ -73,7 +73,6 @@ COMPARED = (
 
 __all__ = [
     "RunResult",
-    "flatten",
     "format_value",
     "load_run",
     "render_report",
@@ -92,17 +91,6 @@ class RunResult:
     texts: dict[str, str]
     figures: list[tuple[str, str, bytes]] = field(default_factory=list)  # (file, caption, PNG)
     notes: list[str] = field(default_factory=list)
-
-
-def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested dicts as one level with dotted keys (lists stay values)."""
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            out.update(flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 def format_value(value: Any) -> str:

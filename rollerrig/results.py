@@ -41,6 +41,7 @@ if TYPE_CHECKING:
     from rollerrig.simulation import HilSimulation
 
 __all__ = [
+    "flatten",
     "read_csv",
     "read_timeseries",
     "run_and_write",
@@ -51,6 +52,22 @@ __all__ = [
     "write_mat",
     "write_results",
 ]
+
+
+def flatten(data: dict[str, Any], prefix: str = "", lists: bool = False) -> dict[str, Any]:
+    """Nested dicts as one level of dotted keys: ``{"a": {"b": 1}}`` -> ``{"a.b": 1}``. Lists
+    stay values, or with ``lists`` become keys too: ``{"w": [0, 2]}`` -> ``{"w.0": 0, "w.1": 2}``
+    (every metric of a metrics.json a column of a campaign's table, whatever it holds)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + ".", lists))
+        elif lists and isinstance(value, list | tuple):
+            out.update(flatten({str(k): v for k, v in enumerate(value)}, name + ".", lists))
+        else:
+            out[name] = value
+    return out
 
 
 def _columns(record: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray]:

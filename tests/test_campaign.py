@@ -36,11 +36,11 @@ from rollerrig.campaign_store import (
     RUNS_DIR,
     TABLE_CSV,
     CampaignStore,
-    flatten,
     read_table,
     table_row,
 )
 from rollerrig.cli import main
+from rollerrig.results import flatten
 from rollerrig.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -193,13 +193,13 @@ def test_cli_local_cluster_matches_direct_runs(tmp_path: Path, capsys) -> None:
         direct = tmp_path / f"direct{run.index}"
         args = ["run", str(sweep.base), "--out", str(direct), "--quiet", "--no-plots"]
         assert main([*args, *(a for o in run.overrides for a in ("--set", o))]) == 0
-        expected = flatten(json.loads((direct / "metrics.json").read_text()))
+        expected = flatten(json.loads((direct / "metrics.json").read_text()), lists=True)
         row = next(r for r in rows if r["run_id"] == run.run_id)
         for key, value in expected.items():
             if key not in MACHINE_KEYS:
                 assert row[f"metrics.{key}"] == value, key
         folder = json.loads((out / RUNS_DIR / run.run_id / "metrics.json").read_text())
-        assert {k: v for k, v in flatten(folder).items() if k not in MACHINE_KEYS} == {
+        assert {k: v for k, v in flatten(folder, lists=True).items() if k not in MACHINE_KEYS} == {
             k: v for k, v in expected.items() if k not in MACHINE_KEYS
         }
     # the same command again: nothing left to run (no cluster started), the table unchanged

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from rollerrig.cli import main
-from rollerrig.report import PLOT_FILES, SPECTRUM_FILE, flatten, load_run, render_report
-from rollerrig.results import read_timeseries, write_csv
+from rollerrig.report import PLOT_FILES, SPECTRUM_FILE, load_run, render_report
+from rollerrig.results import flatten, read_timeseries, write_csv
 
 SHORT_2D = ["backend=2d", "duration=1.5", "metrics.window=[0.5, 1.5]"]
 
