@@ -19,6 +19,8 @@ the messages. Where it runs is the session's ``isolation``:
   functions given to :meth:`SimulationSession.call` are pickled with ``cloudpickle`` (closures
   and lambdas work; what they capture is copied, so the factory is sent again with every
   reset and picks up the parameters changed since); results and snapshots come back pickled.
+  As with every "spawn" process, a script that starts a session (or ``dashboard.app.serve``)
+  must do so under ``if __name__ == "__main__":`` (the child imports the script's module).
 * ``"thread"``: in a thread of this process, the same messages handed over directly (for a
   simulation that cannot be pickled, or to debug it with breakpoints).
 
@@ -34,7 +36,8 @@ of running (1.0 = real time; the real-time factor RTF = wall / simulated = 1 / s
 
 A simulation error (any exception from ``advance``, a factory or a live parameter) stops the run
 and is kept in the snapshot's ``error`` until a reset; the loop survives it. A simulation process
-that dies (killed, out of memory) is reported in the snapshot's ``error`` too.
+that dies (killed, out of memory) is reported in the snapshot's ``error`` too; a reset starts a
+new one.
 """
 
 from __future__ import annotations
@@ -412,6 +415,8 @@ class SimulationSession:
         self._lock = threading.Lock()
         self._send_lock = threading.Lock()
         self._calls: dict[int, Future] = {}
+        self._live: dict[str, Any] = {}  # the live parameters set since the last scenario change
+        self._pacing: Pacing = pacing  # the pacing last set
         self._call_ids = itertools.count()
         self._closed = False
         self._ended: str | None = None  # why the simulation side ended
@@ -429,18 +434,9 @@ class SimulationSession:
             )
             self._worker.start()
             return
-        context = multiprocessing.get_context("spawn")
-        self._conn, child = context.Pipe(duplex=True)
-        payload = cloudpickle.dumps((factory, contact_adapter, settings))
-        self._worker = context.Process(
-            target=_loop_process, args=(child, payload), name="rollerrig-simulation", daemon=True
-        )
-        self._worker.start()
-        child.close()
-        self._receiver = threading.Thread(
-            target=self._receive_process, name="rollerrig-receiver", daemon=True
-        )
-        self._receiver.start()
+        self._contact_adapter, self._settings = contact_adapter, settings
+        self._restart_lock = threading.Lock()
+        self._start_process(factory, settings)
         if not self._started.wait(start_timeout):
             self.close()
             raise TimeoutError(
@@ -467,24 +463,33 @@ class SimulationSession:
         self._send(_Command("step"))
 
     def reset(self) -> None:
-        """Rebuild the simulation with ``factory`` (picks up rebuild-time parameters), paused."""
-        self._send(_Command("reset", self.factory))
+        """Rebuild the simulation with ``factory`` (picks up rebuild-time parameters), paused.
+        A simulation process that has died is started again (with the live parameters and the
+        pacing last set)."""
+        if not self._restarted():
+            self._send(_Command("reset", self.factory))
 
     def set_factory(self, factory: SimulationFactory, duration: float | None) -> None:
         """Use another factory (another scenario) and reset now; the live parameters set so far
         are forgotten (the new simulation starts with its scenario's values)."""
         self.factory = factory
-        self._send(_Command("factory", (factory, duration)))
+        self._live.clear()
+        if self.isolation == "process":
+            self._settings = replace(self._settings, duration=duration)
+        if not self._restarted(keep_live=False):
+            self._send(_Command("factory", (factory, duration)))
 
     def set_pacing(self, pacing: Pacing) -> None:
         if pacing not in ("realtime", "fast"):
             raise ValueError(f"pacing must be 'realtime' or 'fast', got {pacing!r}")
+        self._pacing = pacing
         self._send(_Command("pacing", pacing))
 
     def set_live(self, name: LiveName, value: Any) -> None:
         """Apply a live parameter to the running simulation (between two chunks)."""
         if name not in LIVE_NAMES:
             raise ValueError(f"unknown live parameter {name!r}")
+        self._live[name] = value
         self._send(_Command("live", (name, value)))
 
     def call(self, fn: Callable[[Simulation], Any]) -> Future:
@@ -527,8 +532,9 @@ class SimulationSession:
             self._commands.put(cmd)
             return
         if self._ended is not None:
-            if cmd.call_id is not None:
-                self._calls.pop(cmd.call_id).set_exception(RuntimeError(self._ended))
+            future = self._calls.pop(cmd.call_id, None) if cmd.call_id is not None else None
+            if future is not None:  # (else the receiving thread has failed it)
+                future.set_exception(RuntimeError(self._ended))
             return
         data = cloudpickle.dumps(cmd)
         # OSError: the simulation process is gone, _receive_process reports it
@@ -556,9 +562,14 @@ class SimulationSession:
                 future.set_result(value)
             else:
                 future.set_exception(value)
-        elif kind == "failed":
-            self._start_error = message[1]
+        elif kind == "failed":  # the process ends now: a reset may start the next one already
+            self._start_error = exc = message[1]
+            self._ended = f"the simulation failed to start: {type(exc).__name__}: {exc}"
             self._started.set()
+            with self._lock:  # a restarted process: its error shows in the snapshot
+                if self._snapshot is not None:
+                    error = f"{type(exc).__name__}: {exc}"
+                    self._snapshot = replace(self._snapshot, state="error", error=error)
 
     # ------------------------------------------------------------------ transports
     def _run_thread(self, loop: SessionLoop) -> None:
@@ -570,6 +581,39 @@ class SimulationSession:
 
         loop.run(next_command)
 
+    def _start_process(self, factory: SimulationFactory, settings: LoopSettings) -> None:
+        """A simulation process running a :class:`SessionLoop` of ``factory``, and the thread
+        receiving its messages."""
+        self._ended = None
+        self._start_error = None
+        self._started.clear()
+        context = multiprocessing.get_context("spawn")
+        self._conn, child = context.Pipe(duplex=True)
+        payload = cloudpickle.dumps((factory, self._contact_adapter, settings))
+        self._worker = context.Process(
+            target=_loop_process, args=(child, payload), name="rollerrig-simulation", daemon=True
+        )
+        self._worker.start()
+        child.close()
+        self._receiver = threading.Thread(
+            target=self._receive_process, name="rollerrig-receiver", daemon=True
+        )
+        self._receiver.start()
+
+    def _restarted(self, keep_live: bool = True) -> bool:
+        """Start the simulation process again if it has died (not if closed); True if so. The
+        pacing, and with ``keep_live`` the live parameters, last set carry over."""
+        if self.isolation != "process":
+            return False
+        with self._restart_lock:
+            if self._ended is None or self._closed:
+                return False
+            self._receiver.join()
+            self._start_process(self.factory, replace(self._settings, pacing=self._pacing))
+            for name, value in list(self._live.items()) if keep_live else ():
+                self._send(_Command("live", (name, value)))
+            return True
+
     def _receive_process(self) -> None:
         try:
             while True:
@@ -580,10 +624,9 @@ class SimulationSession:
         self._ended = "the simulation process ended" + (
             "" if self._closed else f" unexpectedly (exit code {self._worker.exitcode})"
         )
-        for future in list(self._calls.values()):
-            future.set_exception(RuntimeError(self._ended))
-        self._calls.clear()
+        while self._calls:
+            self._calls.popitem()[1].set_exception(RuntimeError(self._ended))
         self._started.set()
-        with self._lock:
-            if self._snapshot is not None and not self._closed:
+        with self._lock:  # (a failed start has put its own error there)
+            if self._snapshot is not None and not self._closed and self._start_error is None:
                 self._snapshot = replace(self._snapshot, state="error", error=self._ended)

@@ -410,7 +410,7 @@ def test_a_failing_first_build_raises_in_the_constructor() -> None:
 
 def test_process_session_runs_elsewhere_and_reports_its_death() -> None:
     """``isolation="process"``: the simulation runs in another process (what a call sees), its
-    death (killed) shows in the snapshot, pending and later calls fail, close still works."""
+    death (killed) shows in the snapshot, later calls fail, a reset starts it again."""
     session = SimulationSession(smoke_2d, lambda sim: [], isolation="process")
     try:
         assert session.pid is not None and session.pid != os.getpid()
@@ -424,6 +424,23 @@ def test_process_session_runs_elsewhere_and_reports_its_death() -> None:
         assert snap.time > 0.2  # the last state it published
         with pytest.raises(RuntimeError, match="ended unexpectedly"):
             session.call(lambda sim: sim.t).result(10.0)
+        # a reset starts a new process with the live parameters and the pacing kept
+        session.set_live("mu", 0.07)
+        dead = session.pid
+        session.reset()
+        snap = wait_for(lambda: (s := session.snapshot()).state == "paused" and s.error is None and s, 120.0)
+        assert session.pid != dead and session.alive and snap.time == 0.0 and snap.pacing == "fast"
+        mu = session.call(lambda sim: [ws.law.config.mu_static for ws in sim.diagram.wheelsets]).result(30.0)
+        assert mu == [0.07] * 4
+        session.start()
+        wait_for(lambda: session.snapshot().time > 0.1)
+        # killed again, and the new process's factory fails: its error is shown, not the exit
+        os.kill(session.pid, signal.SIGKILL)
+        wait_for(lambda: session.snapshot().state == "error")
+        session.set_factory(failing_factory, None)
+        wait_for(lambda: "RuntimeError: model build failed" in (session.snapshot().error or ""), 120.0)
+        session.set_factory(smoke_2d, None)
+        wait_for(lambda: session.snapshot().state == "paused" and session.snapshot().error is None, 120.0)
     finally:
         session.close()
     assert not session.alive
