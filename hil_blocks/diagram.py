@@ -48,7 +48,7 @@ from hil_blocks.adhesion import AdhesionConfig
 from hil_blocks.antiskid import AntiSkid, AntiSkidConfig
 from hil_blocks.controller import Controller, ControllerConfig
 from hil_blocks.estimator import EstimatorConfig, TorqueEstimator
-from hil_blocks.multistate_filter import FilterInput, FilterOutput, MultiStateFilter, MultiStateFilterConfig
+from hil_blocks.multistate_filter import DisturbanceFilter, MultiStateFilter, MultiStateFilterConfig
 from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
 from hil_blocks.torque_demand import TorqueRamp, TorqueRampConfig
 from hil_blocks.virtual_train import VirtualTrain, VirtualTrainConfig
@@ -90,24 +90,6 @@ FilterConfig = Annotated[
     | Annotated[SynchronousCancellerConfig, Tag("synchronous")],
     Discriminator(_filter_kind),
 ]
-
-
-class DisturbanceFilter(Protocol):
-    """What the diagram needs of a disturbance filter serving all wheelsets."""
-
-    def reset(self) -> None: ...
-
-    def set_enabled(self, enabled: bool) -> None: ...
-
-    def step_all(self, inputs: list[FilterInput]) -> list[FilterOutput]: ...
-
-    def step_values(
-        self,
-        torques_full: Sequence[float],
-        omegas: Sequence[float],
-        roller_angles: Sequence[float],
-        reference_torques_full: Sequence[float],
-    ) -> list[tuple[float, float, int, float, float]]: ...
 
 
 def disturbance_filter(config: FilterConfig, dt: float, channels: int) -> DisturbanceFilter:

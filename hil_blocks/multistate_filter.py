@@ -51,7 +51,8 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Callable, Sequence
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -162,15 +163,30 @@ class BandReport:
     """max over the slow band of | |1 - H| - 1 |."""
 
 
-class RecordSteps:
-    """``step`` and ``step_all`` of a disturbance filter on :class:`FilterInput` and
-    :class:`FilterOutput` records, over its ``step_values`` (one sequence per input field, one
-    output tuple per channel; :mod:`hil_blocks.block`)."""
+class DisturbanceFilter(ABC):
+    """A disturbance filter serving all wheelsets, as the diagram uses it: the bank
+    (:class:`MultiStateFilter`) or the synchronous canceller. A filter implements ``reset``,
+    ``set_enabled`` and ``step_values`` (one sequence per :class:`FilterInput` field, one
+    :class:`FilterOutput` tuple per channel; :mod:`hil_blocks.block`); ``step`` and ``step_all``
+    on records follow from it."""
 
-    step_values: Callable[
-        [Sequence[float], Sequence[float], Sequence[float], Sequence[float]],
-        list[tuple[float, float, int, float, float]],
-    ]
+    @abstractmethod
+    def reset(self) -> None:
+        """Back to the initial state."""
+
+    @abstractmethod
+    def set_enabled(self, enabled: bool) -> None:
+        """Subtract the disturbance estimate (True) or pass ``C~`` through (False)."""
+
+    @abstractmethod
+    def step_values(
+        self,
+        torques_full: Sequence[float],
+        omegas: Sequence[float],
+        roller_angles: Sequence[float],
+        reference_torques_full: Sequence[float],
+    ) -> list[tuple[float, float, int, float, float]]:
+        """One tick of every channel on plain floats."""
 
     def step(self, u: FilterInput) -> FilterOutput:
         """One tick of a one-channel filter."""
@@ -278,7 +294,7 @@ def _window_half_ratio(zpk, gain_tol: float, phase_tol_deg: float) -> float:
     return optimize.brentq(lambda x: float(excess(x)[0]), grid[i - 1], grid[i], xtol=1e-13)
 
 
-class MultiStateFilter(RecordSteps):
+class MultiStateFilter(DisturbanceFilter):
     """Bank of 6th-order elliptic band-passes with a speed-driven selector (paper 3.4, Fig 10).
 
     ``MultiStateFilter(config, dt, channels)``; ``bands`` lists the sub-bands ``(low, high)``

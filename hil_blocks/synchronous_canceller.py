@@ -99,7 +99,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
-from hil_blocks.multistate_filter import NO_BAND, RecordSteps
+from hil_blocks.multistate_filter import NO_BAND, DisturbanceFilter
 from rig_model.base.config import StrictModel
 
 LOW_SPEED_SCALE = 1e-4
@@ -127,7 +127,7 @@ class SynchronousCancellerConfig(StrictModel):
     )
 
 
-class SynchronousCanceller(RecordSteps):
+class SynchronousCanceller(DisturbanceFilter):
     """Alpha-beta harmonic tracker of the imbalance disturbance for ``channels`` wheelsets (see
     the module docstring). Same contract as :class:`hil_blocks.multistate_filter.MultiStateFilter`:
     ``step(u)`` for one channel, ``step_all(inputs)`` for all, outputs :class:`FilterOutput` with
