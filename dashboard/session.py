@@ -193,9 +193,7 @@ class SessionLoop:
         self._version = 0
         self._published = -float("inf")
         self._poses: dict[str, Pose] = {}
-        self._sim = factory()
-        self._sim.set_pacing(self._pacing)
-        self._new_run()
+        self._build()
         self._publish()
 
     def run(self, next_command: Callable[[bool], _Command | None]) -> None:
@@ -252,8 +250,10 @@ class SessionLoop:
         else:
             self._sim.set_torque_demand(scale=float(value))
 
-    def _new_run(self) -> None:
-        """The current simulation starts a new history; its chunk quantum."""
+    def _build(self) -> None:
+        """A simulation of ``factory``, with the pacing, a new history and its chunk quantum."""
+        self._sim = self.factory()
+        self._sim.set_pacing(self._pacing)
         self._emit(("history", float(self._sim.dt)))
         self._seen = 0  # rows of the record sent so far
         q = float(self.settings.quantum(self._sim))
@@ -269,9 +269,7 @@ class SessionLoop:
         self._emit(("history", float(self._sim.dt)))  # empty until the new simulation is built
         self._seen = 0
         try:
-            self._sim = self.factory()
-            self._sim.set_pacing(self._pacing)
-            self._new_run()
+            self._build()
             for name, value in self._live.items():
                 self._apply_live(name, value)
         except Exception as exc:  # noqa: BLE001 - shown in the page
