@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from rollerrig.scenario import Scenario
-from rollerrig.spectrum import MIN_SAMPLES, welch_psd
+from rollerrig.spectrum import welch_psd
 
 FILTER_NAMES = {"elliptic_bank": "multi-state filter", "synchronous": "synchronous canceller"}
 IMBALANCE_RANGE_HZ = (10.0, 31.8)  # paper 3.1.3: 62.8-200 rad/s
@@ -22,8 +22,8 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
     ``speed_error.png``: ``e_w`` of the MDM rig's front and rear wheelsets. ``lateral_displacement.png``:
     ``Gy`` of both rig wheelsets (scaled), when the rig has lateral motion (3D backend).
     ``spectrum.png``: the paper's "uncoupled spectrum" check (3.4, Fig. 6), :func:`plot_spectrum`,
-    when the metrics window holds at least ``MIN_SAMPLES`` samples (a run that failed before its
-    window has none; its metrics.json says so)."""
+    when the metrics window holds enough samples for one (a run that failed before its window has
+    none; its metrics.json says so)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,9 +64,9 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
             f"{cfg.name}: MDM rig speed error (paper Figs 12, 15, 17)",
         )
     )
-    in_window = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    if np.count_nonzero(in_window) >= MIN_SAMPLES:
-        paths.append(plot_spectrum(out_dir / "spectrum.png", scenario, record))
+    spectrum = plot_spectrum(out_dir / "spectrum.png", scenario, record)
+    if spectrum is not None:
+        paths.append(spectrum)
     gy = record["gy_scaled"][:, :2]
     if np.all(np.isfinite(gy)):
         paths.append(
@@ -83,13 +83,13 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
     return paths
 
 
-def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray]) -> Path:
+def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray]) -> Path | None:
     """Power spectral density (:func:`rollerrig.spectrum.welch_psd`, segments of
     ``SPECTRUM_SEGMENT``, shorter windows use one segment) of the real torque ``C_s``, the
     estimate ``C~`` and the filtered ``C_hat`` of the evaluated wheelset over the metrics window,
     full scale: the paper's "uncoupled spectrum" hypothesis (3.4, Fig. 6) made visible. Marked:
     the wheel rotation frequency ``mean(w_hat) / 2 pi`` and its second harmonic, and the
-    imbalance range. ValueError when the window holds too few samples."""
+    imbalance range. None (no file) when the window holds too few samples for a spectrum."""
     import matplotlib.pyplot as plt
 
     cfg = scenario.config
@@ -97,8 +97,6 @@ def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray])
     t = record["time"]
     t0, t1 = scenario.window
     mask = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
-    fig, ax = plt.subplots(figsize=(7.5, 4.4))
-    ax.axvspan(*IMBALANCE_RANGE_HZ, color="0.92", zorder=0, label="imbalance range (paper 3.1.3)")
     series = [
         ("torque_real_full", "real $C_s$", "tab:blue", 1.4),
         ("torque_estimated_full", "estimated $\\tilde C$", "tab:red", 0.9),
@@ -108,9 +106,10 @@ def plot_spectrum(path: Path, scenario: Scenario, record: dict[str, np.ndarray])
         series.append(("torque_filtered_full", after, "tab:orange", 0.9))
     try:
         f, psd = welch_psd(t[mask], np.stack([record[key][mask, i] for key, *_ in series]), SPECTRUM_SEGMENT)
-    except ValueError as exc:
-        plt.close(fig)
-        raise ValueError(f"no spectrum of the metrics window [{t0:g}, {t1:g}] s: {exc}") from None
+    except ValueError:  # too few samples in the window
+        return None
+    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    ax.axvspan(*IMBALANCE_RANGE_HZ, color="0.92", zorder=0, label="imbalance range (paper 3.1.3)")
     for (_, label, color, lw), psd_one in zip(series, psd, strict=True):
         ax.loglog(f[1:], psd_one[1:], color=color, lw=lw, label=label)
     f_rot = float(np.mean(np.abs(record["omega_hat"][mask, i]))) / (2.0 * np.pi)
