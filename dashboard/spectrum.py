@@ -20,7 +20,7 @@ import viser
 import viser.uplot as uplot
 
 from dashboard.history import Channel, SignalHistory
-from rollerrig.spectrum import MIN_SAMPLES, welch_psd
+from rollerrig.spectrum import welch_psd
 
 SPECTRUM_S = 4.0
 """Seconds of signal in one spectrum."""
@@ -53,12 +53,13 @@ def torque_spectrum(
     time: np.ndarray, estimated: np.ndarray, filtered: np.ndarray, omega_hat: np.ndarray
 ) -> TorqueSpectrum:
     """Welch PSDs of ``estimated`` and ``filtered`` sampled at ``time`` (uniform, [s]) and the mean
-    rotation frequency ``omega_hat / 2 pi`` (see the module docstring). Fewer than two segments'
-    worth of samples gives an empty spectrum."""
-    if len(time) < MIN_SAMPLES or not time[-1] > time[0]:
+    rotation frequency ``omega_hat / 2 pi`` (see the module docstring). Too few samples for a
+    spectrum (:func:`rollerrig.spectrum.welch_psd`) give an empty one."""
+    try:
+        f, p = welch_psd(time, np.stack([estimated, filtered]), SEGMENT_S)
+    except ValueError:
         empty = np.zeros(0)
         return TorqueSpectrum(empty, empty, empty, math.nan, 0.0)
-    f, p = welch_psd(time, np.stack([estimated, filtered]), SEGMENT_S)
     keep = f <= F_MAX_HZ
     rotation = float(np.nanmean(np.abs(omega_hat))) / (2.0 * math.pi)
     return TorqueSpectrum(f[keep], p[0, keep], p[1, keep], rotation, float(time[-1] - time[0]))
