@@ -2,7 +2,7 @@
 and the server's resident memory on a long session.
 
 Speed: runs the same scenario for the same simulated time, in the same chunks, headless
-(``HilSimulation.advance`` in a loop) and with the dashboard (``dashboard.app.Dashboard``, pacing
+(``HilSimulation.advance`` in a loop) and with the dashboard (``dashboard.app.serve``, pacing
 "as fast as possible", the UI thread updating scene, status, panels and tabs; ``--isolation``: the
 simulation in its own process, the dashboard's default, or in a thread of the server's process,
 sharing its interpreter lock) with ``N`` clients:
@@ -41,9 +41,7 @@ from pathlib import Path
 # this script is named like the package it measures: keep its own folder off the import path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-import viser  # noqa: E402
-
-from dashboard.app import Dashboard  # noqa: E402
+from dashboard.app import Dashboard, serve  # noqa: E402
 from dashboard.session import Isolation  # noqa: E402
 from rollerrig.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
 from rollerrig.simulation import HilSimulation  # noqa: E402
@@ -170,8 +168,7 @@ def dashboard_cpu(dash: Dashboard) -> float:
 def dashboard_rtf(
     path: str, overrides: list[str], sim_time: float, n_clients: int, mode: str, isolation: Isolation
 ) -> DashboardRun:
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    dash = Dashboard(server, path, overrides, isolation=isolation)
+    server, dash = serve(path, port=0, block=False, overrides=overrides, isolation=isolation)
     clients = None
     share = 0.0
     try:
@@ -234,14 +231,13 @@ def speed(args: argparse.Namespace) -> None:
 def memory(args: argparse.Namespace) -> None:
     times = sorted(args.memory_times)
     overrides = ['backend="2d"', f"duration={times[-1]}"]
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    dash = Dashboard(server, args.scenario, overrides, isolation=args.isolation)
+    server, dash = serve(args.scenario, port=0, block=False, overrides=overrides, isolation=args.isolation)
     clients = Clients(server.get_port(), 1, "ws")
 
     def rss() -> str:
         pid = dash.session.pid
-        sim = rss_mb(pid) if pid is not None else 0.0
-        return f"{rss_mb() + sim:8.1f} MB (server {rss_mb():.1f}, simulation process {sim:.1f})"
+        server_mb, sim_mb = rss_mb(), rss_mb(pid) if pid is not None else 0.0
+        return f"{server_mb + sim_mb:8.1f} MB (server {server_mb:.1f}, simulation process {sim_mb:.1f})"
 
     try:
         session = dash.session

@@ -208,12 +208,14 @@ def serve(
     port: int = 8080,
     block: bool = True,
     overrides: Sequence[str] = (),
+    isolation: Isolation = "process",
 ) -> tuple[viser.ViserServer, Dashboard]:
     """Start the server and the dashboard; with ``block`` wait until Ctrl-C, then shut down.
-    ``port=0`` picks a free port (``server.get_port()`` tells which)."""
+    ``port=0`` picks a free port (``server.get_port()`` tells which); ``isolation``: where the
+    simulation runs (:class:`Dashboard`)."""
     server = viser.ViserServer(host=host, port=port, label="rollerrig", verbose=False)
     try:
-        dashboard = Dashboard(server, scenario_path, overrides)
+        dashboard = Dashboard(server, scenario_path, overrides, isolation=isolation)
     except BaseException:
         server.stop()
         raise
