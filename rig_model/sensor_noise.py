@@ -87,11 +87,9 @@ class MeasurementNoise:
         self._rng = np.random.default_rng(self.seed)
         self._zi = np.zeros((self._sos.shape[0], 2, 2))  # (section, channel, state)
         self._filtered(self._n_burn)
-        self._buffer: list[list[float]] = [[], []]
+        self._buffer: list[list[float]] = self._block() if self.config.enabled else [[], []]
         self._pending: list[list[float]] | None = None
         self._next = 0
-        if self.config.enabled:
-            self._buffer = self._block()
 
     def _filtered(self, n: int) -> NDArray[np.float64]:
         """``n`` new samples per channel of unit-white noise through the low-pass, shape (2, n)."""
