@@ -12,11 +12,23 @@ slides is slower than the train)::
     v_ref(k) = max( max_j r w_hat_j(k),  v_ref(k-1) - a_fall dt )
     a_fall   = min(a_ref, a_train + 0.15 m/s^2)
 
-``a_train`` is the device's estimate of the train deceleration: ``-a_w`` of its own wheel,
-low-passed (0.5 s), updated only while that wheel rolls with the train (apply or refill,
-slip below the release threshold, ``-a_ref < a_w < 0``); it starts at ``a_ref``, the full-service
-deceleration. When all four wheels slide together the reference then falls at about the
-train's rate instead of the full-service one, and the slip stays visible.
+``a_train`` is the device's estimate of the train deceleration. It starts at ``a_ref``, the
+full-service deceleration, and follows ``-a_w`` of its own wheel, low-passed (0.5 s), while that
+wheel rolls with the train (apply or refill, slip below the release threshold,
+``-a_ref < a_w < 0``).
+
+**The reference axle** (``reference_axle``, the trailing wheelset by default). When all four
+wheels slide together, the fastest of them is no measure of the train speed: the reference
+follows them down, their slip against it stays small and the criteria never fire (a 46-82 %
+synchronous slide at mu 0.03 without this, docs/braking.md). Real WSPs re-measure the train
+speed by releasing one axle for a moment. So does this one: once the reference axle's own
+device has left apply (the wheel slid, so no wheel may be trusted) and ``probe_interval`` has
+passed since the last probe, it dumps its brake (valve state dump) until the released wheel has
+spun up and rolls free again (``a_w < 0`` after at least ``probe_time_min``; at most
+``probe_time_max``), then refills. While it rolls free it is the fastest wheel and lifts every
+device's ``v_ref`` to the train speed. Its speeds at two successive probe ends give the mean
+train deceleration in between, which replaces this device's ``a_train`` (its own wheel is not
+trusted between probes).
 
 **Criteria** (slip and deceleration, per wheelset): the slip speed ``s = v_ref - r w_hat`` [m/s]
 against relative thresholds with a floor at low speed, and the wheel's peripheral
@@ -25,13 +37,10 @@ acceleration ``a_w = r dw_hat/dt`` (first-order filtered derivative, time consta
 
     hold   when  s > max(slip_hold v_ref, slip_speed_min)
     dump   when  s > max(slip_dump v_ref, 2 slip_speed_min)   or  a_w < -decel_dump
-    refill when  s < max(slip_release v_ref, slip_speed_min / 2)  and  -a_ref < a_w < a_adhered
+    refill when  s < max(slip_release v_ref, slip_speed_min / 2)  and  a_w > -a_ref
 
-The refill waits until the released wheel has re-adhered: it has stopped spinning up
-(``a_w < a_adhered``) and turns at about the reference speed. A wheel that recovers fully
-turns at the train speed and lifts ``v_ref`` to it, so the reference is re-synchronised at
-every cycle even when all four wheels slide together (with ``v_ref`` falling at ``a_ref``,
-faster than the train, in between).
+The refill waits until the released wheel turns at about the reference speed again and no
+longer runs away.
 
 **States** (:mod:`hil_blocks.brake`: apply 0, hold 1, dump 2, refill 3)::
 
@@ -83,7 +92,10 @@ class WspConfig(StrictModel):
     (about 3.5 times the full-service deceleration: only a wheel that runs away),
     ``reference_deceleration`` a_ref 1.2 m/s^2 (the full-service deceleration,
     :mod:`hil_blocks.brake`), ``tau_a`` 20 ms, ``refill_time`` 2 s, ``release_time_max`` 10 s,
-    inactive below ``speed_min`` 0.8 m/s.
+    inactive below ``speed_min`` 0.8 m/s. The reference axle's probe (module docstring):
+    ``reference_axle`` 3 (the trailing wheelset, 0 leads; ``None``: no probe),
+    ``probe_interval`` 8 s, ``probe_time_min`` 0.3 s (the cylinder's dead time and dump),
+    ``probe_time_max`` 3 s.
     """
 
     enabled: bool = True
@@ -97,6 +109,10 @@ class WspConfig(StrictModel):
     refill_time: Annotated[float, Field(gt=0.0)] = 2.0
     release_time_max: Annotated[float, Field(gt=0.0)] = 10.0
     speed_min: Annotated[float, Field(ge=0.0)] = 0.8
+    reference_axle: Annotated[int, Field(ge=0)] | None = 3
+    probe_interval: Annotated[float, Field(gt=0.0)] = 8.0
+    probe_time_min: Annotated[float, Field(ge=0.0)] = 0.3
+    probe_time_max: Annotated[float, Field(gt=0.0)] = 3.0
 
     @model_validator(mode="after")
     def _ordered(self) -> WspConfig:
@@ -104,6 +120,10 @@ class WspConfig(StrictModel):
             raise ValueError(
                 f"need slip_release < slip_hold < slip_dump, got {self.slip_release}, "
                 f"{self.slip_hold}, {self.slip_dump}"
+            )
+        if not self.probe_time_min < self.probe_time_max:
+            raise ValueError(
+                f"need probe_time_min < probe_time_max, got {self.probe_time_min}, {self.probe_time_max}"
             )
         return self
 
@@ -122,6 +142,7 @@ class Wsp:
         self.wheelset = wheelset
         self._k_a = dt / (config.tau_a + dt)  # backward-Euler first-order filter gain
         self._k_train = dt / (0.5 + dt)  # the train-deceleration estimate, 0.5 s
+        self._probes = config.reference_axle == wheelset  # this device is the reference axle's
         self.reset()
 
     def reset(self) -> None:
@@ -132,6 +153,14 @@ class Wsp:
         self._a_train = self.config.reference_deceleration
         self._timer = 0.0  # time in refill (refill) or held/dumped since the last refill
         self._tripped = False  # the watchdog switched the device off for this application
+        self._reset_probe()
+
+    def _reset_probe(self) -> None:
+        self._probe: float | None = None  # time into the running probe
+        self._since_probe = 0.0  # braking time since the last probe ended
+        self._slid = False  # the wheel left apply since then
+        self._elapsed = 0.0  # braking time of this application
+        self._last_sync: tuple[float, float] | None = None  # (time, speed) at the last probe's end
 
     @property
     def reference_speed(self) -> float:
@@ -157,13 +186,18 @@ class Wsp:
             slip < max(c.slip_release * v_ref, 0.5 * c.slip_speed_min)
             and -c.reference_deceleration < a_w < 0.0
         )
-        if braking and rolling and self._state in (APPLY, REFILL):
+        if braking and rolling and self._state in (APPLY, REFILL) and self._last_sync is None:
             self._a_train += self._k_train * (-a_w - self._a_train)
         if not braking:
             self._tripped = False
         if not c.enabled or self._tripped or not braking or v_ref < c.speed_min:
             self._state, self._timer = APPLY, 0.0
+            self._reset_probe()
             return APPLY, v_ref, slip, a_w
+        if self._probes:
+            probe = self._probe_step(v_own, a_w)
+            if probe is not None:
+                return probe, v_ref, slip, a_w
         hold = slip > max(c.slip_hold * v_ref, c.slip_speed_min)
         dump = slip > max(c.slip_dump * v_ref, 2.0 * c.slip_speed_min) or a_w < -c.decel_dump
         release = (
@@ -186,3 +220,28 @@ class Wsp:
             new, self._timer, self._tripped = APPLY, 0.0, True
         self._state = new
         return new, v_ref, slip, a_w
+
+    def _probe_step(self, v_own: float, a_w: float) -> int | None:
+        """The reference axle's probe (module docstring): the valve state while probing (dump,
+        then refill at its end), None when not probing."""
+        c, dt = self.config, self.dt
+        self._elapsed += dt
+        self._since_probe += dt
+        self._slid = self._slid or self._state in (HOLD, DUMP)
+        if self._probe is None:
+            if not (self._slid and self._since_probe >= c.probe_interval):
+                return None
+            self._probe = 0.0
+        self._probe += dt
+        if not ((self._probe >= c.probe_time_min and a_w < 0.0) or self._probe >= c.probe_time_max):
+            self._state = DUMP
+            return DUMP
+        if self._last_sync is not None:  # the mean train deceleration between two probe ends
+            t_last, v_last = self._last_sync
+            self._a_train = min(
+                max((v_last - v_own) / (self._elapsed - t_last), 0.0), c.reference_deceleration
+            )
+        self._last_sync = (self._elapsed, v_own)
+        self._probe, self._since_probe, self._slid = None, 0.0, False
+        self._state, self._timer = REFILL, 0.0
+        return REFILL

@@ -94,7 +94,9 @@ class ModelConfig(StrictModel):
     simulated by the HIL wheelset block, not by the rig).
     ``nonlinear_suspension``: add the vehicle's lateral bogie-carbody bump stops (force table)
     as a nonlinear force element. ``contact_damping`` k_v [N s/m] of eq. (13); ``None`` uses
-    ``rig_model.contact.DEFAULT_CONTACT_DAMPING``.
+    ``rig_model.contact.DEFAULT_CONTACT_DAMPING``. ``min_rolling_speed`` V_min [m/s, scaled]: the
+    floor of the rolling speed in the creepages (low-speed creep regularisation); ``None`` uses
+    ``rig_model.contact.DEFAULT_MIN_ROLLING_SPEED`` (4 m/s, argued there).
     """
 
     weight_offset_factor: Annotated[float, Field(gt=-1.0, le=10.0)] | None = None
@@ -102,6 +104,7 @@ class ModelConfig(StrictModel):
     gravity: PositiveFloat = 9.81
     nonlinear_suspension: bool = False
     contact_damping: NonNegativeFloat | None = None
+    min_rolling_speed: PositiveFloat | None = None
     restraint: RestraintConfig = RestraintConfig()
 
 

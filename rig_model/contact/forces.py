@@ -64,10 +64,20 @@ if TYPE_CHECKING:
 #: vibration without dominating the elastic force (at 1 mm/s approach it adds 5 N).
 DEFAULT_CONTACT_DAMPING = 5.0e3
 
-#: Floor V_min [m/s] of the rolling speed in the creepage denominators. The rig runs at
-#: 6-18 m/s (scaled); the floor only matters when starting from rest, where the creep force then
-#: behaves like a viscous friction f11 / V_min that saturates at mu N.
-DEFAULT_MIN_ROLLING_SPEED = 0.01
+#: Floor V_min [m/s] of the rolling speed in the creepage denominators (``xi = dv / max(V,
+#: V_min)``), the low-speed creep regularisation of multibody wheel-rail codes (their "minimum
+#: velocity" of the creepage computation). Below V_min the creep force acts as a viscous friction
+#: f11 / V_min that saturates at mu N, instead of f11 / V, which grows without bound as the
+#: rig slows down. Why 4 m/s (scaled): the solver treats the contact loads as known loads of the
+#: Newton iterate (``rig_model.exudyn_rig.model``), a fixed point that converges only while
+#: f11 dt / (V m) stays small. Measured at the implicit step 2e-4 s (free rolling, 0.2 s,
+#: docs/braking.md): 3.2 / 4.5 / 8.6 evaluations per step and 1001 / 1001 / 1013 steps at 150 /
+#: 50 / 30 rad/s (13.8 / 4.6 / 2.8 m/s), 29386 steps (adaptive step cuts, RTF 66) at 1 rad/s with
+#: a floor of 0.01 m/s, 1001 steps and 2.1 evaluations per step there with 4-5 m/s. The traction
+#: scenarios roll at 7-18 m/s, above the floor; braking reaches it at 29 % of 150 rad/s. What
+#: the floor changes there: the wheel-roller slip needed for a force F is F V_min / f11 instead
+#: of F V / f11, about 1e-4 m/s for the braking forces of the degraded-adhesion tests.
+DEFAULT_MIN_ROLLING_SPEED = 4.0
 
 #: Shen-Hedrick-Elkins factor ``eps`` of eq. (15): ``she_saturation(|T*|, T_s = mu N)``.
 she_saturation = force_kernel.she_saturation

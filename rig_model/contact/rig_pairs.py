@@ -21,6 +21,7 @@ mirror images (``rig_model.profiles.Mirrored``) of the left ones. Timings: ``ben
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -178,8 +179,10 @@ class RigContact:
     without the feature, bit for bit). Out of round, the detection also returns the points whose
     nominal gap is below the largest positive deviation sum of a pair (the deviated surfaces may
     touch there; a gap after the deviation gives no force, but counts in ``contact_count``).
-    ``calls`` and ``seconds`` accumulate the number of evaluations and the wall time spent in the
-    contact model (for benchmarks).
+    ``min_rolling_speed`` V_min [m/s] floors the rolling speed of the creepages
+    (:data:`rig_model.contact.forces.DEFAULT_MIN_ROLLING_SPEED`). ``calls`` and ``seconds``
+    accumulate the number of evaluations and the wall time spent in the contact model (for
+    benchmarks).
     """
 
     def __init__(
@@ -195,7 +198,12 @@ class RigContact:
         band_half_spacing: float,
         roller_axes: np.ndarray,
         out_of_round: np.ndarray | None = None,
+        min_rolling_speed: float = DEFAULT_MIN_ROLLING_SPEED,
     ) -> None:
+        if not (0.0 < min_rolling_speed < math.inf):
+            raise ValueError(
+                f"RigContact: min_rolling_speed must be finite and > 0 m/s, got {min_rolling_speed!r}"
+            )
         self.wheel = {1: wheel_left, -1: wheel_right}
         self.roller = {1: roller_left, -1: roller_right}
         self.material = material
@@ -220,7 +228,7 @@ class RigContact:
                 f"got {geometry.shape}"
             )
         params = (
-            wheel_half_spacing, mu, damping, DEFAULT_MIN_ROLLING_SPEED,
+            wheel_half_spacing, mu, damping, min_rolling_speed,
             effective_modulus(material.youngs_modulus, nu), material.shear_modulus, nu,
             MIN_CURVATURE_RATIO, max_deviation_sum(geometry) if geometry.shape[0] else 0.0,
         )  # fmt: skip

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig_model.config import RigModelConfig, UncertaintyConfig
-from rig_model.contact import DEFAULT_CONTACT_DAMPING, RigContact
+from rig_model.contact import DEFAULT_CONTACT_DAMPING, DEFAULT_MIN_ROLLING_SPEED, RigContact
 from rig_model.exudyn_rig.disturbances import ParameterFactors, RollerImbalance
 from rig_model.out_of_round import N_GEOMETRY, pack_rotors
 from rig_model.profiles import Mirrored, build_profile
@@ -228,7 +228,7 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
     phi = config.rig.scaling.phi_L
     wheel_left = build_profile(config.vehicle.wheel_profile, params.wheel_radius, phi, body="wheel")
     roller = build_profile(config.rig.roller.profile, params.roller_radius, phi, body="roller")
-    damping = config.model.contact_damping
+    damping, min_speed = config.model.contact_damping, config.model.min_rolling_speed
     return RigContact(
         wheel_left=wheel_left,
         wheel_right=Mirrored(wheel_left),
@@ -244,4 +244,5 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
             pack_rotors(config.disturbances.out_of_round, params.wheel_radius, params.roller_radius),
             dtype=float,
         ).reshape(-1, N_GEOMETRY),
+        min_rolling_speed=DEFAULT_MIN_ROLLING_SPEED if min_speed is None else min_speed,
     )
