@@ -165,7 +165,33 @@ def test_wsp_against_no_wsp_over_adhesion_and_speed(mu: float, omega: float) -> 
     _physical(off)
 
 
-@pytest.mark.long
+def _reference_error(*overrides: str) -> float:
+    """Largest relative error ``|v_ref - v| / v`` of the four WSPs' reference speeds over the
+    first 40 s of braking at mu 0.03 from 190 rad/s (2D), where the four wheels slide together."""
+    scenario = load_scenario(
+        "braking_low_adhesion",
+        [
+            "backend=2d", "duration=40.0", "metrics.window=[0.0, 40.0]", "hil.adhesion.mu_static=0.03",
+            "hil.adhesion.mu_dynamic=0.024", "hil.initial_omega=190.0", *overrides,
+        ],
+    )  # fmt: skip
+    sim = HilSimulation(scenario)
+    rec = sim.run(progress=False)
+    assert sim.failure is None, sim.failure
+    v = rec["train_velocity"]
+    return float(np.max(np.abs(rec["wsp_reference_speed"] - v[:, None]) / v[:, None]))
+
+
+def test_the_reference_axle_keeps_the_reference_on_the_train_in_a_synchronous_slide() -> None:
+    """Without the reference axle's probe the four references follow the sliding wheels down
+    (22 % below the train after 40 s); with it they stay within 8 % (measured 4.6 %, and 6.8 %
+    over the whole stop above 5 m/s, docs/braking.md): between two probes, 8 s apart, a
+    reference falls below the train only by 8 s times its excess deceleration."""
+    with_probe = _reference_error()
+    without = _reference_error("hil.wsp.reference_axle=none")
+    assert with_probe <= 0.08 < 0.15 <= without, (with_probe, without)
+
+
 @pytest.mark.parametrize("name", [f"{n}_smoke" for n in BRAKING])
 def test_braking_smoke_acceptance_3d(name: str) -> None:
     m, _, sim = _run(name, backend="3d")

@@ -216,6 +216,43 @@ def test_wsp_criteria_hold_dump_refill_apply() -> None:
     assert DUMP in states[first_hold:] and states.index(DUMP) > first_hold
 
 
+def test_reference_axle_probe_releases_its_wheel_and_measures_the_train_deceleration() -> None:
+    """A synthetic synchronous slide: the train decelerates at 0.3 m/s^2 from 50 m/s, three
+    wheels slide 4 % below it and the reference axle's 9 % (its slip against the fastest wheel
+    is above the hold threshold: it slid); while its valve dumps, the probed wheel returns to
+    the train speed in 0.1 s. The reference axle's device dumps once ``probe_interval`` has
+    passed, ends the probe in refill when its wheel rolls free, and its train deceleration is
+    then the closed form ``(v(t1) - v(t2)) / (t2 - t1)`` of two probe ends. While the wheel
+    rolls free every device's reference is the train speed; the other devices never probe."""
+    cfg, r, a_true = WspConfig(), 0.5, 0.3
+    axle = cfg.reference_axle
+    wsps = [Wsp(cfg, wheel_radius=r, dt=DT, wheelset=i) for i in range(4)]
+    probe_ends, dumps_elsewhere, state_ref, own = [], 0, APPLY, 0.91 * 50.0
+    for k in range(round(30.0 / DT)):
+        v = 50.0 - a_true * k * DT
+        own = min(v, own + DT * 0.09 * v / 0.1) if state_ref == DUMP else max(0.91 * v, own - DT * 3.0)
+        speeds = [0.96 * v] * 4
+        speeds[axle] = own
+        states = [d.step_values(True, tuple(x / r for x in speeds))[0] for d in wsps]
+        if state_ref == DUMP and states[axle] == REFILL:
+            probe_ends.append((k * DT, own))
+            assert all(d.reference_speed == pytest.approx(v, rel=1e-3) for d in wsps)
+        dumps_elsewhere += sum(st == DUMP for i, st in enumerate(states) if i != axle)
+        state_ref = states[axle]
+    assert len(probe_ends) >= 2, probe_ends
+    (t1, v1), (t2, v2) = probe_ends[-2], probe_ends[-1]
+    assert t2 - t1 >= cfg.probe_interval
+    assert wsps[axle]._a_train == pytest.approx((v1 - v2) / (t2 - t1), rel=1e-12)
+    assert wsps[axle]._a_train == pytest.approx(a_true, rel=0.01)
+    assert dumps_elsewhere == 0
+
+
+def test_wsp_probe_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="probe_time_min < probe_time_max"):
+        WspConfig(probe_time_min=3.0, probe_time_max=1.0)
+    assert Wsp(WspConfig(reference_axle=None), wheel_radius=0.5, dt=DT, wheelset=3)._probes is False
+
+
 def test_wsp_watchdog_switches_it_off_for_the_application() -> None:
     cfg = WspConfig(release_time_max=0.5)
     wsp = Wsp(cfg, wheel_radius=0.5, dt=DT, wheelset=0)
