@@ -81,7 +81,16 @@ def test_speed_sweep_over_the_whole_range() -> None:
 def test_beating_disturbance_is_followed_as_the_loop_predicts(order: int) -> None:
     """Roller share locked to theta, wheelset share to the wheelset angle, which turns 0.2 %
     faster: in theta's frame a phasor turning at Delta = 0.002 w, followed with the loop's
-    error |E(i Delta)| (closed form); the type-2 loop leaves (Delta tau)^2 of it."""
+    error |E(i Delta)| (closed form); the type-2 loop leaves (Delta tau)^2 of it.
+
+    Tolerance of the closed form: the averaged loop leaves out the tracker's image at
+    ``-f_rot`` (a real signal has both), a pole term of relative size
+    ``0.5 A / (2 sin(w dt))``, ``A = 2 alpha`` the raw gain (``alpha = w_n dt``, ``sqrt(2) w_n dt``
+    for order 2): 3.3 % (order 1), 4.7 % (order 2) at 150 rad/s; 1.25 times that bounds it
+    (as in :func:`test_uncommanded_content_sees_the_exact_transfer`). The residual is a
+    sinusoid at ``1.002 w`` (24 Hz) measured over 9 s, so its amplitude from the std is exact
+    to well below that. A tracking time off by 10 % moves the residual by 10 % (order 1) or
+    21 % (order 2), outside the window."""
     w, ratio, tau = 150.0, 1.002, 0.1
     a_roller, a_wheelset = 180.0, 200.0
 
@@ -96,7 +105,9 @@ def test_beating_disturbance_is_followed_as_the_loop_predicts(order: int) -> Non
     exact = abs(complex(c.uncommanded_transfer(ratio * w / (2 * math.pi), w))) * a_wheelset
     assert residual == pytest.approx(exact, rel=0.02, abs=0.02)
     averaged = error_gain((ratio - 1.0) * w, tau, order) * a_wheelset  # closed form (Delta tau)^n
-    assert residual == pytest.approx(averaged, rel=0.15, abs=0.05)
+    alpha = (math.sqrt(2.0) if order == 2 else 1.0) * DT / tau
+    image = 0.5 * 2.0 * alpha / (2.0 * math.sin(w * DT))
+    assert residual == pytest.approx(averaged, rel=1.25 * image)
     if order == 2:
         assert residual < 0.002 * (a_roller + a_wheelset)
 
