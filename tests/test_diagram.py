@@ -84,9 +84,54 @@ def test_antiskid_engages_when_demand_exceeds_adhesion(runs, setup) -> None:
     w = _window(rec)
     real = rec["torque_real_full"][w]
     assert np.all(real <= demand[w][:, None])
-    mean_ratio = real.mean(axis=0) / limit[w].mean(axis=0)
-    assert np.all((mean_ratio > 0.6) & (mean_ratio < 1.05)), mean_ratio
     assert demand[w].min() > 3 * real.mean()  # the demand keeps rising, the torque is held
+    # what the virtual wheel transmits while the anti-skid cycles: its angular momentum balance
+    # over the window against the creep curve typed in (independent of hil_blocks.adhesion)
+    mean_torque, adhesion, momentum, bound = _momentum_balance(rec, vehicle, w)
+    np.testing.assert_array_less(np.abs(mean_torque - adhesion - momentum), bound)
+    # the curve's peak mu_s N r bounds the adhesion torque: the held torque stays at or under it
+    np.testing.assert_array_less(mean_torque - momentum, limit[w].mean(axis=0))
+    # design requirement of the anti-skid (not physics): it holds at least 60 % of the limit
+    # (measured 0.79-0.81 on the four wheelsets)
+    assert np.all(real.mean(axis=0) > 0.6 * limit[w].mean(axis=0))
+
+
+#: The creep curve of the virtual wheel (hil_blocks.adhesion defaults, typed in from its docstring)
+MU_STATIC, MU_DYNAMIC, DELTA_PEAK, DELTA_DECAY = 0.05, 0.04, 0.01, 0.1
+
+
+def _mu_typed(delta: np.ndarray) -> np.ndarray:
+    """``mu_s (1 - (1 - u)^3)`` for ``u = |delta| / delta_peak <= 1``, then
+    ``mu_d + (mu_s - mu_d) exp(-(|delta| - delta_peak) / delta_decay)``."""
+    d = np.abs(delta)
+    u = np.minimum(d / DELTA_PEAK, 1.0)
+    micro = MU_STATIC * (1.0 - (1.0 - u) ** 3)
+    macro = MU_DYNAMIC + (MU_STATIC - MU_DYNAMIC) * np.exp(-(d - DELTA_PEAK) / DELTA_DECAY)
+    return np.where(d <= DELTA_PEAK, micro, macro)
+
+
+def _momentum_balance(rec, vehicle, window: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per wheelset over ``window`` (``T`` long): the mean torque driving the virtual wheel
+    (``C_hat``), the mean adhesion torque ``mu(delta) N r`` from the recorded sliding and the
+    typed-in curve, the momentum change ``J (w_end - w_start) / T`` and the bound of their
+    mismatch. ``J dw/dt = C_hat - mu N r`` integrates to ``mean C_hat = mean mu N r + J Dw / T``
+    exactly for explicit Euler; the block's linearly implicit step divides each micro-slip
+    increment by ``1 - dt f'`` with ``f' = -r N mu' (r / V) / J``, ``mu' <= 3 mu_s / delta_peak``,
+    so the sum of increments is off by at most ``dt |f'|_max`` times the total variation of
+    ``w``: ``bound = dt |f'|_max J TV(w) / T`` (0.6 % of the torque here)."""
+    r, inertia = vehicle.wheelset.nominal_wheel_radius, vehicle.wheelset.Iyy
+    index = np.nonzero(window)[0][:-1]  # steps k -> k + 1 inside the window
+    dt = float(rec["time"][1] - rec["time"][0])
+    span = len(index) * dt
+    load = rec["axle_load_full"][index]
+    omega = rec["omega_ws"]
+    mean_torque = rec["torque_filtered_full"][index].mean(axis=0)
+    adhesion = (_mu_typed(rec["relative_sliding"][index]) * load * r).mean(axis=0)
+    momentum = inertia * (omega[index[-1] + 1] - omega[index[0]]) / span
+    slope = r * load * (3.0 * MU_STATIC / DELTA_PEAK) * r / rec["train_velocity"][index][:, None] / inertia
+    variation = np.abs(np.diff(omega[index[0] : index[-1] + 2], axis=0)).sum(axis=0)
+    bound = dt * slope.max(axis=0) * inertia * variation / span
+    return mean_torque, adhesion, momentum, bound
 
 
 def test_no_antiskid_action_with_high_adhesion() -> None:
