@@ -11,6 +11,8 @@ import rig_probe
 
 from rig_model.config import ImbalanceConfig, load_rig_model
 from rig_model.exudyn_rig.model import RigModel
+from rig_model.exudyn_rig.parameters import rig_parameters
+from rig_model.virtual_rig import VirtualRollerRigConfig
 
 UNBALANCE = 3e-4  # kg m, scaled rig
 
@@ -56,10 +58,54 @@ def test_roller_imbalance_amplitude_grows_with_speed_squared() -> None:
     np.testing.assert_allclose(amplitudes, UNBALANCE * speeds**2, rtol=0.1)
 
 
+def _fore_and_aft_estimate(omega: float) -> tuple[float, float]:
+    """Amplitudes [N] of the contact force at the front and rear roller when the front wheelset
+    carries the rotating force ``F = U w^2``: a linear fore-and-aft model built from the config's
+    parameters (:func:`rig_model.exudyn_rig.parameters.rig_parameters`), independent of the
+    multibody run. Wheelsets ``m`` on their primary springs ``z = k_x + i w c_x`` to the bogie
+    ``m_b`` (held by the traction rod and the secondary, ``k_b + i w c_b``); each contact a creep
+    damper ``c = f11 / (r w)`` (f11 of both wheels, the 2D rig's design value) between the wheel,
+    the free roller (``J_R``) and the wheelset's spin (``J_w``)::
+
+        T = c (r w_w - R w_R - x')   J_w w_w' = -r T   J_R w_R' = R T   ->  T = g x,
+        g = -c s / (1 + c (r^2 / J_w + R^2 / J_R) / s),   s = i w
+
+        m s^2 x_1 = F + g x_1 - z (x_1 - x_b),   m s^2 x_2 = g x_2 - z (x_2 - x_b)
+        m_b s^2 x_b = z (x_1 - x_b) + z (x_2 - x_b) - (k_b + s c_b) x_b
+    """
+    cfg = load_rig_model()
+    p = rig_parameters(cfg)
+    m, m_b = p.bodies["wheelset_front"].mass, p.bodies["bogie"].mass
+    j_w, j_r, r, big_r = (
+        p.bodies["wheelset_front"].inertia[1],
+        p.roller_inertia,
+        p.wheel_radius,
+        p.roller_radius,
+    )
+    s = 1j * omega
+    primary = [e for e in p.springs if e.body1 == "wheelset_front"]
+    z = sum(e.stiffness[0] + s * e.damping[0] for e in primary)
+    secondary = [e for e in p.springs if e.body1 == "half_carbody"]
+    z_b = (
+        sum(e.stiffness[0] + s * e.damping[0] for e in secondary) + p.traction_rod[0] + s * p.traction_rod[1]
+    )
+    c = VirtualRollerRigConfig().creep_coefficient_scaled / (r * omega)
+    g = -c * s / (1.0 + c * (r * r / j_w + big_r * big_r / j_r) / s)
+    a = np.array(
+        [[m * s * s + z - g, 0.0, -z], [0.0, m * s * s + z - g, -z], [-z, -z, m_b * s * s + 2.0 * z + z_b]]
+    )
+    x = np.linalg.solve(a, np.array([UNBALANCE * omega**2, 0.0, 0.0]))
+    return float(abs(g * x[0])), float(abs(g * x[1]))
+
+
 def test_wheelset_imbalance_reaches_the_load_cell() -> None:
     """An unbalanced front wheelset shakes the load cells at the wheel frequency. Its rotating
     force U w^2 (6.75 N here) goes through the primary suspension and the contacts; the bogie
-    carries it to the rear wheelset too (measured: ~1.6 N at both rollers)."""
+    carries it to the rear wheelset too. The fore-and-aft model (:func:`_fore_and_aft_estimate`)
+    gives 1.63 N at the front roller (measured 1.59 N) and 2.12 N at the rear (measured 1.64 N):
+    its bogie side is incomplete (a factor 2 on the bogie's mass moves the front by -7 / +13 %,
+    f11 x 0.5 to x 2 by 4 %), so the front is held to 25 % of the model; the rear is printed, not checked."""
     front, rear = _run(150.0, roller=False)
     print(f"wheelset imbalance: T_mis rotating amplitude front {front:.3f} N, rear {rear:.3f} N")
-    assert 0.1 * UNBALANCE * 150.0**2 < front < UNBALANCE * 150.0**2
+    model_front, _ = _fore_and_aft_estimate(150.0)
+    assert front == pytest.approx(model_front, rel=0.25)
