@@ -239,6 +239,12 @@ def test_uncertain_masses_keep_the_static_equilibrium() -> None:
     assert abs(perturbed / nominal - 1.0) > 1e-3  # the masses did change
     fz = model.truth().contact_force[:, 2]
     assert fz.sum() == pytest.approx(perturbed, rel=1e-6)
+    # split as the geometry says: the half carbody sits on the bogie centre, which lies midway
+    # between the axles, so each wheelset carries half of their weight plus its own
+    per_mass = masses_full * factor
+    shares = 0.5 * (per_mass[0] + per_mass[1]) + per_mass[2:]
+    pairs = np.array([fz[0] + fz[1], fz[2] + fz[3]])  # front, rear wheelset
+    np.testing.assert_allclose(pairs, perturbed * shares / per_mass.sum(), rtol=1e-3)
     model.advance(0.02)
     assert model.truth().contact_force[:, 2].sum() == pytest.approx(perturbed, rel=5e-3)
 
