@@ -67,7 +67,8 @@ from hil_blocks.adhesion import AdhesionLaw
 from hil_blocks.controller import Controller
 from hil_blocks.estimator import differentiator_coefficients
 from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
-from rig_model.exudyn_rig.parameters import rig_parameters
+from rig_model.config import UncertaintyConfig
+from rig_model.exudyn_rig.parameters import RigParameters, rig_parameters
 from rig_model.virtual_rig import VirtualRollerRigConfig
 from rollerrig.scenario import Scenario, load_scenario
 from rollerrig.sweep import load_sweep
@@ -81,8 +82,8 @@ N_FREQUENCIES = 1500
 @dataclass(frozen=True)
 class RigLoop:
     """The rig side of one wheelset-roller pair (scaled): spin inertias [kg m^2], radii [m],
-    the wheelset's mass [kg], its primary stiffness and damping fore and aft [N/m, N s/m], the
-    creep coefficient f11 of both wheels [N] and the static wheelset load [N]."""
+    the wheelset's mass [kg], its primary stiffness and damping fore and aft [N/m, N s/m] and the
+    creep coefficient f11 of both wheels [N]."""
 
     wheel_inertia: float
     roller_inertia: float
@@ -92,7 +93,6 @@ class RigLoop:
     stiffness_x: float
     damping_x: float
     creep_coefficient: float
-    load: float
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ class Margins:
     gain_crossover_hz: float
 
 
-def _wheelset_load(params, name: str) -> float:
+def _wheelset_load(params: RigParameters, name: str) -> float:
     """Static vertical load of one wheelset on its roller [N]: half of the half carbody and of
     the bogie, plus the wheelset, each with the rig's weight offset (``m g (1 + f)``)."""
     share = 0.5 * (params.bodies["half_carbody"].mass + params.bodies["bogie"].mass)
@@ -118,7 +118,7 @@ def rig_loop(scenario: Scenario, wheelset: str = "wheelset_front") -> RigLoop:
     config = scenario.rig_model_config()
     params = rig_parameters(config)
     nominal_config = config.model_copy(deep=True)
-    nominal_config.disturbances.uncertainty = type(config.disturbances.uncertainty)()
+    nominal_config.disturbances.uncertainty = UncertaintyConfig()
     nominal = rig_parameters(nominal_config)
     springs = [s for s in params.springs if s.body1 == wheelset]
     load = _wheelset_load(params, wheelset)
@@ -135,7 +135,6 @@ def rig_loop(scenario: Scenario, wheelset: str = "wheelset_front") -> RigLoop:
         stiffness_x=float(sum(s.stiffness[0] for s in springs)),
         damping_x=float(sum(s.damping[0] for s in springs)),
         creep_coefficient=f11,
-        load=load,
     )
 
 
