@@ -28,15 +28,19 @@ from rig_model.base.vehicle import (
 )
 
 __all__ = [
+    "BodyFactors",
+    "ContactFactors",
     "DevicesConfig",
     "DisturbanceConfig",
     "DriveConfig",
+    "ElementFactors",
     "EncoderConfig",
     "ForceSensorConfig",
     "ImbalanceConfig",
     "ModelConfig",
     "OutOfRoundConfig",
     "OutOfRoundSetConfig",
+    "ParameterFactorsConfig",
     "RestraintConfig",
     "RollerDriveConfig",
     "RigModelConfig",
@@ -202,18 +206,69 @@ class OutOfRoundSetConfig(StrictModel):
         return any(r.active for r in (*self.wheelset, *self.roller))
 
 
+class BodyFactors(StrictModel):
+    """Explicit factors on one body's mass and on its three principal inertias."""
+
+    mass: PositiveFloat = 1.0
+    inertia: PositiveFloat = 1.0
+
+
+class ElementFactors(StrictModel):
+    """Explicit factors on one suspension element's stiffness (``kx``, ``ky``, ``kz``) and damping
+    (``cx``, ``cy``, ``cz``) per direction; a secondary element's ``kz`` also scales its share of
+    the anti-roll stiffness and its ``kx`` its share of the yaw stiffness."""
+
+    kx: PositiveFloat = 1.0
+    ky: PositiveFloat = 1.0
+    kz: PositiveFloat = 1.0
+    cx: PositiveFloat = 1.0
+    cy: PositiveFloat = 1.0
+    cz: PositiveFloat = 1.0
+
+
+class ContactFactors(StrictModel):
+    """Explicit factors on the wheel-roller contact: the rig material's Young's modulus (the
+    Hertz ellipse, hence the Kalker creep coefficients ``G a b C_ij``, and the normal stiffness)
+    and the contact's normal damping."""
+
+    youngs_modulus: PositiveFloat = 1.0
+    damping: PositiveFloat = 1.0
+
+
+class ParameterFactorsConfig(StrictModel):
+    """Explicit multiplicative factors of the 3D rig's parameters, one by one (a sensitivity
+    analysis sets them, :mod:`rollerrig.sensitivity`): per body (the names of
+    :data:`rig_model.exudyn_rig.parameters.BODY_NAMES`), per suspension element
+    (:data:`~rig_model.exudyn_rig.parameters.ELEMENT_NAMES`) and for the contact. They multiply
+    the factors drawn from the seed (all 1: the drawn rig)."""
+
+    half_carbody: BodyFactors = BodyFactors()
+    bogie: BodyFactors = BodyFactors()
+    wheelset_front: BodyFactors = BodyFactors()
+    wheelset_rear: BodyFactors = BodyFactors()
+    primary_front_left: ElementFactors = ElementFactors()
+    primary_front_right: ElementFactors = ElementFactors()
+    primary_rear_left: ElementFactors = ElementFactors()
+    primary_rear_right: ElementFactors = ElementFactors()
+    secondary_left: ElementFactors = ElementFactors()
+    secondary_right: ElementFactors = ElementFactors()
+    contact: ContactFactors = ContactFactors()
+
+
 class UncertaintyConfig(StrictModel):
     """Seeded parameter uncertainty: relative standard deviations of masses, stiffnesses, dampings.
 
     Each body mass (and its inertias by the same factor), each suspension stiffness and damping
     is multiplied by ``1 + std * n`` with ``n`` standard normal (clipped to +-3) drawn from
-    ``numpy.random.default_rng(seed)``.
+    ``numpy.random.default_rng(seed)``, and by the explicit ``factors``
+    (:class:`ParameterFactorsConfig`, all 1 by default).
     """
 
     seed: int = 0
     mass_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
     stiffness_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
     damping_std: Annotated[float, Field(ge=0.0, le=0.3)] = 0.0
+    factors: ParameterFactorsConfig = ParameterFactorsConfig()
 
 
 class SensorNoiseConfig(StrictModel):

@@ -32,12 +32,20 @@ scenario keys exactly as ``rollerrig run --set`` does (:func:`rollerrig.scenario
     damping_std = 0.1
     noise_seed = false                       #   also draw disturbances.noise.seed per run
 
+    [morris]                                 # SALib sensitivity design (rollerrig.sensitivity):
+    trajectories = 8                         #   Morris r (k + 1) runs, or [sobol] base_samples = N
+    seed = 1                                 #   (N (k + 2) runs); alone, with set and output only
+    [morris.ranges]                          #   a factor [low, high] on the base value per key
+    "disturbances.uncertainty.factors.bogie.mass" = [0.9, 1.1]
+
     [output]                                 # per-run files besides metrics.json and config
     timeseries = false
     plots = false
 
 The runs are the product grid x sample points x Monte Carlo draws (a missing section counts
-once), in that order: index ``i`` of the campaign. Every run is resolved and validated here,
+once), in that order: index ``i`` of the campaign; a sensitivity sweep's runs are the rows of
+its SALib design (:func:`rollerrig.sensitivity.design`), in order, each parameter an axis whose
+column is the factor. Every run is resolved and validated here,
 before anything runs, so an unknown key, an empty axis, a value out of range or a bad
 combination is one :class:`ConfigError` naming the sweep file and the axis.
 
@@ -67,6 +75,7 @@ from rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.provenance import decisive_config
 from rollerrig.results import toml_value
 from rollerrig.scenario import Scenario, load_scenario, parse_override, resolve_scenario_path
+from rollerrig.sensitivity import MorrisConfig, SobolConfig, design
 
 SWEEP_DIR = DATA_DIR / "sweeps"
 #: Guard against a typo that would expand into an endless campaign.
@@ -190,7 +199,27 @@ class SweepConfig(StrictModel):
     scale: dict[str, ScaleAxisConfig] = {}
     montecarlo: MonteCarloConfig | None = None
     derived: dict[str, DerivedKeyConfig] = {}
+    morris: MorrisConfig | None = None
+    sobol: SobolConfig | None = None
     output: SweepOutputConfig = SweepOutputConfig()
+
+    @model_validator(mode="after")
+    def _sensitivity_alone(self) -> SweepConfig:
+        if self.morris is not None and self.sobol is not None:
+            raise ValueError("give one of [morris] or [sobol] (one design per campaign)")
+        if (self.morris or self.sobol) and (
+            self.grid or self.sample or self.scale or self.montecarlo or self.derived
+        ):
+            raise ValueError(
+                "a [morris] or [sobol] design is the whole campaign: no [grid], [sample], [scale], "
+                "[montecarlo] or [derived] beside it"
+            )
+        return self
+
+    @property
+    def sensitivity(self) -> MorrisConfig | SobolConfig | None:
+        """The SALib design section, if any."""
+        return self.morris or self.sobol
 
 
 @dataclass(frozen=True)
@@ -200,7 +229,7 @@ class Axis:
     ``keys`` it sets."""
 
     name: str
-    kind: Literal["grid", "sample", "scale", "montecarlo"]
+    kind: Literal["grid", "sample", "scale", "montecarlo", "sensitivity"]
     values: tuple[Any, ...]
     keys: tuple[str, ...]
 
@@ -232,6 +261,10 @@ class Sweep:
     @property
     def is_montecarlo(self) -> bool:
         return self.config.montecarlo is not None
+
+    @property
+    def is_sensitivity(self) -> bool:
+        return self.config.sensitivity is not None
 
 
 def run_id(scenario: Scenario) -> str:
@@ -357,6 +390,11 @@ class _Planner:
                 owners.append((_override_root(key, self.base_dump), f"[scale.{name}]"))
         for key in c.derived:
             owners.append((self._checked_key(key, f"[derived] '{key}'"), f"[derived] '{key}'"))
+        sens = c.sensitivity
+        for key in sens.ranges if sens else {}:
+            where = f"[{sens.method}.ranges] '{key}'"
+            self._checked_key(key, where)
+            owners.append((_override_root(key, self.base_dump), where))
         if c.montecarlo is not None:
             owners.append((UNCERTAINTY_SEED, "[montecarlo]"))
             if c.montecarlo.noise_seed:
@@ -368,7 +406,7 @@ class _Planner:
             path, _ = parse_override(text)
             key = ".".join(path)
             for root, section in owners:
-                if _overlap(key, root) and not section.startswith("[scale."):
+                if _overlap(key, root) and not section.startswith(("[scale.", "[morris.", "[sobol.")):
                     raise ConfigError(f"{self.where}: [set] '{text}' sets what {section} varies")
         if c.sample is not None and not c.sample.ranges and not any(a.range for a in c.scale.values()):
             raise ConfigError(f"{self.where}: [sample] has no ranges (and no [scale] axis has a range)")
@@ -395,6 +433,8 @@ class _Planner:
         for name, axis in c.scale.items():
             if axis.range is not None:
                 axes.append(Axis(name, "scale", (), tuple(axis.keys)))
+        for key in c.sensitivity.ranges if c.sensitivity else {}:
+            axes.append(Axis(key, "sensitivity", (), (key,)))
         if c.montecarlo is not None:
             axes.append(Axis(UNCERTAINTY_SEED, "montecarlo", (), (UNCERTAINTY_SEED,)))
             if c.montecarlo.noise_seed:
@@ -426,11 +466,11 @@ class _Planner:
             for key, d in self.c.derived.items()
             if d.axis == axis.name
         ]
-        if axis.kind != "scale":
+        if axis.kind not in ("scale", "sensitivity"):
             return [f"{axis.name}={toml_value(value)}", *derived]
         data = self.base_dump
         for key in axis.keys:
-            where = f"{self.where}: [scale.{axis.name}] key '{key}'"
+            where = f"{self.where}: [{axis.kind}.{axis.name}] key '{key}'"
             data = _scaled(data, key.split("."), float(value), where)
         out = []
         for root in dict.fromkeys(_override_root(key, self.base_dump) for key in axis.keys):
@@ -475,11 +515,19 @@ class _Planner:
                 point[NOISE_SEED] = int(s)
         return points
 
+    def _sensitivity_points(self) -> list[dict[str, Any]]:
+        """The rows of the SALib design (:func:`rollerrig.sensitivity.design`), in order."""
+        sens = self.c.sensitivity
+        if sens is None:
+            return [{}]
+        return [{k: float(x) for k, x in zip(sens.ranges, row, strict=True)} for row in design(sens)]
+
     def runs(self, axes: list[Axis]) -> list[PlannedRun]:
         self._check_axis_values(axes)
         grid_axes = [a for a in axes if a.values]
         c = self.c
-        total = math.prod(len(a.values) for a in grid_axes)
+        sens = self._sensitivity_points()
+        total = math.prod(len(a.values) for a in grid_axes) * len(sens)
         total *= (
             c.sample.count if any(not a.values and a.kind != "montecarlo" for a in axes) and c.sample else 1
         )
@@ -494,8 +542,8 @@ class _Planner:
         by_name = {a.name: a for a in axes}
         runs: list[PlannedRun] = []
         seen: dict[str, int] = {}
-        for index, (g, s, d) in enumerate(itertools.product(grid, samples, draws)):
-            values = {**g, **s, **d}
+        for index, (g, s, d, e) in enumerate(itertools.product(grid, samples, draws, sens)):
+            values = {**g, **s, **d, **e}
             overrides = [ov for name, v in values.items() for ov in self._axis_overrides(by_name[name], v)]
             label = ", ".join(f"{k} = {v!r}" for k, v in values.items()) or "the base scenario"
             scenario = self._load(overrides, f"{self.where}: run {index} ({label})")

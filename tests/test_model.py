@@ -214,12 +214,18 @@ def test_roller_imbalance_force_is_centripetal() -> None:
 
 def test_parameter_uncertainty_is_seeded_and_scaled() -> None:
     cfg = UncertaintyConfig(seed=7, mass_std=0.05, stiffness_std=0.1)
-    a = ParameterFactors.draw(cfg, ["m1", "m2"], ["k1", "k2", "k3"])
-    b = ParameterFactors.draw(cfg, ["m1", "m2"], ["k1", "k2", "k3"])
+    bodies, elements = (
+        ["half_carbody", "bogie"],
+        ["primary_front_left", "primary_front_right", "secondary_left"],
+    )
+    a = ParameterFactors.draw(cfg, bodies, elements)
+    b = ParameterFactors.draw(cfg, bodies, elements)
     assert a == b
-    assert a.damping == {"k1": 1.0, "k2": 1.0, "k3": 1.0}
+    assert a.damping == {name: {"x": 1.0, "y": 1.0, "z": 1.0} for name in elements}
     assert all(0.85 <= v <= 1.15 for v in a.mass.values())
-    assert len(set(a.stiffness.values())) == 3
+    assert a.inertia == a.mass  # one draw per body: its mass and inertias alike
+    assert all(len(set(f.values())) == 1 for f in a.stiffness.values())  # every direction alike
+    assert len({f["x"] for f in a.stiffness.values()}) == 3
 
 
 def test_uncertain_masses_keep_the_static_equilibrium() -> None:

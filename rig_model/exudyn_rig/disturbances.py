@@ -98,30 +98,54 @@ class RollerImbalance:
         return np.array([-(omega**2) * ux + alpha * uz, 0.0, -(omega**2) * uz - alpha * ux])
 
 
+#: Directions of a suspension element's stiffness and damping factors.
+DIRECTIONS = ("x", "y", "z")
+
+
 @dataclass(frozen=True)
 class ParameterFactors:
-    """Multiplicative factors of the seeded parameter uncertainty.
+    """Multiplicative factors of the parameter uncertainty: drawn from the seed, times the
+    explicit factors of the config (:class:`rig_model.config.ParameterFactorsConfig`).
 
-    ``mass``: per body name (half_carbody, bogie, wheelset_front, wheelset_rear), applied to the
-    mass and the inertias; ``stiffness`` / ``damping``: per suspension element name.
+    ``mass`` / ``inertia``: per body name (half_carbody, bogie, wheelset_front, wheelset_rear),
+    on the mass and on the three principal inertias; ``stiffness`` / ``damping``: per suspension
+    element name and direction (``{"x": fx, "y": fy, "z": fz}``); ``contact``: on the material's
+    Young's modulus and on the contact damping.
     """
 
     mass: dict[str, float]
-    stiffness: dict[str, float]
-    damping: dict[str, float]
+    inertia: dict[str, float]
+    stiffness: dict[str, dict[str, float]]
+    damping: dict[str, dict[str, float]]
+    contact: dict[str, float]
 
     @classmethod
     def draw(cls, cfg: UncertaintyConfig, bodies: list[str], elements: list[str]) -> ParameterFactors:
         """Draw the factors ``1 + std * clip(n, -3, 3)`` in a fixed order (bodies, then
-        stiffnesses, then dampings), so a seed always gives the same rig."""
+        stiffnesses, then dampings), so a seed always gives the same rig: one draw per body (its
+        mass and inertias alike) and one per element (every direction alike). Each is then
+        multiplied by its explicit factor ``cfg.factors.<name>.<mass|inertia|kx..cz>``."""
         rng = np.random.default_rng(cfg.seed)
 
         def factors(names: list[str], std: float) -> dict[str, float]:
             n = np.clip(rng.standard_normal(len(names)), -3.0, 3.0)
             return {name: float(1.0 + std * x) for name, x in zip(names, n, strict=True)}
 
+        mass = factors(bodies, cfg.mass_std)
+        stiffness = factors(elements, cfg.stiffness_std)
+        damping = factors(elements, cfg.damping_std)
+        given = cfg.factors
+
+        def body(name: str, what: str) -> float:
+            return mass[name] * getattr(getattr(given, name), what)
+
+        def element(drawn: dict[str, float], name: str, letter: str) -> dict[str, float]:
+            return {d: drawn[name] * getattr(getattr(given, name), f"{letter}{d}") for d in DIRECTIONS}
+
         return cls(
-            mass=factors(bodies, cfg.mass_std),
-            stiffness=factors(elements, cfg.stiffness_std),
-            damping=factors(elements, cfg.damping_std),
+            mass={name: body(name, "mass") for name in bodies},
+            inertia={name: body(name, "inertia") for name in bodies},
+            stiffness={name: element(stiffness, name, "k") for name in elements},
+            damping={name: element(damping, name, "c") for name in elements},
+            contact=given.contact.model_dump(),
         )

@@ -22,7 +22,7 @@ import numpy as np
 
 from rig_model.config import RigModelConfig, UncertaintyConfig
 from rig_model.contact import DEFAULT_CONTACT_DAMPING, RigContact
-from rig_model.exudyn_rig.disturbances import ParameterFactors, RollerImbalance
+from rig_model.exudyn_rig.disturbances import DIRECTIONS, ParameterFactors, RollerImbalance
 from rig_model.out_of_round import N_GEOMETRY, pack_rotors
 from rig_model.profiles import Mirrored, build_profile
 
@@ -107,9 +107,8 @@ def rig_parameters(config: RigModelConfig) -> RigParameters:
     gravity = config.model.gravity
 
     def body(b, mass_share: float, name: str, height: float) -> BodyParameters:
-        fm = factors.mass[name]
-        inertia = mass_share * np.array([b.Ixx, b.Iyy, b.Izz]) / sc.inertia * fm
-        return BodyParameters(mass_share * b.mass / sc.mass * fm, inertia, height)
+        inertia = mass_share * np.array([b.Ixx, b.Iyy, b.Izz]) / sc.inertia * factors.inertia[name]
+        return BodyParameters(mass_share * b.mass / sc.mass * factors.mass[name], inertia, height)
 
     bodies = {
         "half_carbody": body(veh.carbody, 0.5, "half_carbody", veh.carbody.cg_height / L),
@@ -155,7 +154,13 @@ def _springs(
     bogie side at ``+-b_s``; nominal attachment heights of the vehicle."""
     veh, sc = config.vehicle, config.rig.scaling
     geo, ps, ss = veh.geometry, veh.primary_suspension, veh.secondary_suspension
-    fk, fc = factors.stiffness, factors.damping
+
+    def fk(name: str) -> np.ndarray:
+        return np.array([factors.stiffness[name][d] for d in DIRECTIONS])
+
+    def fc(name: str) -> np.ndarray:
+        return np.array([factors.damping[name][d] for d in DIRECTIONS])
+
     b_p = geo.primary_half_lateral_spacing / sc.length
     b_s = geo.secondary_half_lateral_spacing / sc.length
     h_p = geo.primary_attachment_height / sc.length
@@ -171,21 +176,27 @@ def _springs(
         ("wheelset_rear", -half_wheelbase, -b_p),
     )
     springs = [
-        SpringParameters(name, "bogie", ws, x, y, h_p, k_p * fk[name], c_p * fc[name])
+        SpringParameters(name, "bogie", ws, x, y, h_p, k_p * fk(name), c_p * fc(name))
         for name, (ws, x, y) in zip(PRIMARY_NAMES, places, strict=True)
     ]
     springs += [
-        SpringParameters(name, "bogie", "half_carbody", 0.0, y, h_s, k_s * fk[name], c_s * fc[name])
+        SpringParameters(name, "bogie", "half_carbody", 0.0, y, h_s, k_s * fk(name), c_s * fc(name))
         for name, y in zip(SECONDARY_NAMES, (b_s, -b_s), strict=True)
     ]
     return tuple(springs)
 
 
 def _secondary_rotational(config: RigModelConfig, factors: ParameterFactors) -> np.ndarray:
-    """Anti-roll and yaw stiffness of the secondary suspension [N m/rad] (6x6, joint frame)."""
+    """Anti-roll and yaw stiffness of the secondary suspension [N m/rad] (6x6, joint frame).
+
+    The two sides' springs make both, so each is scaled by the mean of the two sides' factors in
+    the direction that carries it: roll by ``kz`` (the springs' vertical compression
+    ``+-b_s phi``), yaw by ``kx`` (their longitudinal shear ``+-b_s psi``)."""
     ss, sc = config.vehicle.secondary_suspension, config.rig.scaling
     k_rot = np.diag([0.0, 0.0, 0.0, ss.anti_roll_stiffness, 0.0, ss.yaw_stiffness]) / sc.rotational_stiffness
-    k_rot[3:, 3:] *= 0.5 * (factors.stiffness["secondary_left"] + factors.stiffness["secondary_right"])
+    left, right = factors.stiffness["secondary_left"], factors.stiffness["secondary_right"]
+    k_rot[3, 3] *= 0.5 * (left["z"] + right["z"])
+    k_rot[5, 5] *= 0.5 * (left["x"] + right["x"])
     return k_rot
 
 
@@ -228,15 +239,22 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
     phi = config.rig.scaling.phi_L
     wheel_left = build_profile(config.vehicle.wheel_profile, params.wheel_radius, phi, body="wheel")
     roller = build_profile(config.rig.roller.profile, params.roller_radius, phi, body="roller")
-    damping = config.model.contact_damping
+    damping = (
+        DEFAULT_CONTACT_DAMPING if config.model.contact_damping is None else config.model.contact_damping
+    )
+    f_contact = params.factors.contact
+    material = config.rig.material
+    material = material.model_copy(
+        update={"youngs_modulus": material.youngs_modulus * f_contact["youngs_modulus"]}
+    )
     return RigContact(
         wheel_left=wheel_left,
         wheel_right=Mirrored(wheel_left),
         roller_left=roller,
         roller_right=Mirrored(roller),
-        material=config.rig.material,
+        material=material,
         mu=config.model.mu,
-        damping=DEFAULT_CONTACT_DAMPING if damping is None else damping,
+        damping=damping * f_contact["damping"],
         wheel_half_spacing=params.wheel_half_spacing,
         band_half_spacing=params.band_half_spacing,
         roller_axes=params.roller_axes,
