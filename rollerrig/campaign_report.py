@@ -9,7 +9,10 @@ Plots (matplotlib, Agg) in ``OUT/plots/``, from the complete runs of the campaig
   other grid axes (cells for two grid axes, the mean of their runs; coloured points when an
   axis is sampled);
 * Monte Carlo: ``distributions.png``, the histogram of every metric with its 5, 50 and 95 %
-  quantiles (per combination of the grid axes), and those quantiles in ``quantiles.csv``.
+  quantiles (per combination of the grid axes), and those quantiles in ``quantiles.csv``;
+* a ``[morris]`` or ``[sobol]`` design: only ``morris_indices.png`` / ``sobol_indices.png``
+  (:func:`rollerrig.sensitivity_report.plot_indices`), once every run is complete; the summary
+  prints the indices instead of the factor columns.
 
 The metrics plotted are the numeric ``metrics.*`` columns that vary between runs (not the
 real-time factor, a figure of the machine).
@@ -28,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from rollerrig.metrics import METRIC_UNITS
+from rollerrig.sensitivity_report import campaign_indices, format_indices, plot_indices
 from rollerrig.sweep import Axis, Sweep
 
 QUANTILES = (0.05, 0.50, 0.95)
@@ -42,6 +46,8 @@ SUMMARY_ROWS = 40
 #: Wall-clock figures and the records of how a run was made (provenance, real-time pacing): in
 #: the table, not in the plots (column names or their prefixes).
 MACHINE_METRICS = ("metrics.realtime_factor", "metrics.provenance.", "metrics.pacing.")
+#: Parameters per output in the printed indices of a sensitivity campaign.
+SENSITIVITY_TOP = 10
 MAX_GROUPS = 10  # one colour each (matplotlib's tab10)
 
 __all__ = ["QUANTILES", "format_plan", "format_summary", "metric_quantiles", "plot_campaign"]
@@ -139,7 +145,8 @@ def format_summary(
         + (", interrupted" if interrupted else "")
         + ")"
     ]
-    axes = [a.name for a in sweep.axes]
+    # a sensitivity design's tens of factor columns are in campaign.csv; its indices below
+    axes = [] if sweep.is_sensitivity else [a.name for a in sweep.axes]
     metrics = [m for m in SUMMARY_METRICS if any(m in r for r in rows)]
     head = ["index", *axes, "status", "check", *(SUMMARY_METRICS[m] for m in metrics)]
     body = [
@@ -159,6 +166,16 @@ def format_summary(
         lines.append(f"... {len(rows) - SUMMARY_ROWS} more rows in campaign.csv")
     for r in failed:
         lines.append(f"failed run {r['index']} ({r['run_id']}): {r.get('error')}")
+    sens = sweep.config.sensitivity
+    if sens is not None and complete:
+        if len(complete) < len(sweep.runs):
+            lines.append(
+                f"sensitivity indices: need every run of the design ({len(complete)} of {len(sweep.runs)})"
+            )
+        else:
+            indices = campaign_indices(sens, complete)
+            lines.append(f"{sens.method} indices ({SENSITIVITY_TOP} largest per output):")
+            lines.append(format_indices(sens, indices, SENSITIVITY_TOP))
     if sweep.is_montecarlo and complete:
         groups = [a for a in sweep.axes if a.values]
         q = metric_quantiles(complete, [m for m in metric_columns(complete) if m in SUMMARY_METRICS], groups)
@@ -385,6 +402,11 @@ def plot_campaign(out_dir: str | Path, sweep: Sweep, rows: list[dict[str, Any]])
     out.mkdir(parents=True, exist_ok=True)
     for old in [*out.glob("*.png"), out / "quantiles.csv"]:  # the folder is the campaign's own
         old.unlink(missing_ok=True)
+    sens = sweep.config.sensitivity
+    if sens is not None:  # one figure of the indices, not a plot per factor
+        if len(complete) < len(sweep.runs):
+            return []
+        return [plot_indices(sens, campaign_indices(sens, complete), out / f"{sens.method}_indices.png")]
     varying = [
         a for a in sweep.axes if a.kind != "montecarlo" and len({repr(r[a.name]) for r in complete}) > 1
     ]

@@ -10,16 +10,20 @@
       "python": "3.11.2", "exudyn": "1.13.6", "numpy": "2.4.0", "scipy": "1.17.0", "numba": "0.68.0",
       "config_hash": "sha256:9f2c...",   # config_hash(): the resolved scenario, vehicle, rig, profiles
       "seeds": {"noise": 0, "uncertainty": 0},
-      "uncertainty_factors": {"mass": {"half_carbody": 1.01, ...}, "stiffness": {...}, "damping": {...}},
+      "uncertainty_factors": {"mass": {"half_carbody": 1.01, ...}, "inertia": {...}, "contact": {...},
+                              "stiffness": {"primary_front_left": {"x": 0.97, ...}}, "damping": {...}},
       "start_time": "2026-12-16T13:40:05+00:00", "wall_time_s": 3.2,
       "machine": {"cpu": "AMD EPYC ...", "cores": 2, "platform": "Linux-6.1-x86_64-with-glibc2.36",
                   "native_threads": {"libscipy_openblas64_-32a4b2a6.so": 1, ...}}
     }
 
-``uncertainty_factors`` are the multiplicative factors that the 3D rig model drew from the
-uncertainty seed and stds (:func:`rig_model.exudyn_rig.parameters.parameter_factors`): per body
-(mass and inertias) and per suspension element (stiffness, damping); the campaign table gets
-them as columns ``metrics.provenance.uncertainty_factors.<group>.<name>``. None on the 2D
+``uncertainty_factors`` are the multiplicative factors of the 3D rig model's parameters, the
+draw from the uncertainty seed and stds times the explicit ``disturbances.uncertainty.factors``
+(:func:`rig_model.exudyn_rig.parameters.parameter_factors`): per body (``mass``, ``inertia``),
+per suspension element and direction (``stiffness``, ``damping``: ``.<element>.<x|y|z>``) and
+of the contact (``youngs_modulus``, ``damping``); the campaign table gets them as columns
+``metrics.provenance.uncertainty_factors.<group>.<name>[.<direction>]``, so every run of a
+Monte Carlo or sensitivity campaign records the value of every parameter it had. None on the 2D
 backend, whose virtual rigs have no bodies or suspensions to perturb.
 
 ``native_threads`` are the native pools and their threads during the run

@@ -16,16 +16,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402 - after the backend
-import numpy as np  # noqa: E402
-
-from rig_model.base.config import ConfigError, read_toml, validate_dict  # noqa: E402
-from rollerrig.campaign_store import read_table  # noqa: E402
-from rollerrig.sensitivity import MorrisConfig, SobolConfig, analyze  # noqa: E402
-from rollerrig.sweep import SweepConfig  # noqa: E402
+from rig_model.base.config import ConfigError, read_toml, validate_dict
+from rollerrig.campaign_store import read_table
+from rollerrig.sensitivity import MorrisConfig, SobolConfig, analyze
+from rollerrig.sweep import SweepConfig
 
 #: The outputs analysed (table columns) and their labels.
 OUTPUTS = {
@@ -47,16 +43,18 @@ def short_name(key: str) -> str:
 def campaign_indices(
     config: MorrisConfig | SobolConfig, rows: list[dict[str, Any]]
 ) -> dict[str, list[dict[str, Any]]]:
-    """The indices of each output of :data:`OUTPUTS` present in the ``rows`` (the campaign table,
-    every run of the design, in run order): ``{column: analyze(...)}``."""
+    """The indices of each output of :data:`OUTPUTS` in the ``rows`` (the campaign table, every
+    run of the design): ``{column: analyze(...)}``; an output no run has is left out, one that
+    some runs lack is a ``ValueError`` (:func:`rollerrig.sensitivity.analyze`)."""
     names = list(config.ranges)
     rows = sorted(rows, key=lambda r: r["index"])
     x = np.array([[float(r[n]) for n in names] for r in rows])
     out = {}
     for column in OUTPUTS:
-        if any(column in r for r in rows):
-            y = np.array([np.nan if r.get(column) is None else float(r[column]) for r in rows])
-            out[column] = analyze(config, x, y)
+        values = [r.get(column) for r in rows]
+        if all(v is None for v in values):  # e.g. the relative band of runs before any torque
+            continue
+        out[column] = analyze(config, x, np.array([np.nan if v is None else float(v) for v in values]))
     return out
 
 
@@ -90,6 +88,11 @@ def plot_indices(
 ) -> Path:
     """One panel per output: mu* against sigma (Morris; a parameter near the diagonal acts
     non-linearly or with others) or ST against S1 (Sobol), the ``labels`` largest named."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     morris = isinstance(config, MorrisConfig)
     xk, yk = ("mu_star", "sigma") if morris else ("S1", "ST")
     fig, axes = plt.subplots(1, len(indices), figsize=(5.2 * len(indices), 4.6), squeeze=False)

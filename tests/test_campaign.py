@@ -448,9 +448,9 @@ def test_interrupt_then_resume_runs_only_the_missing(local_client: Client, tmp_p
 
 def test_montecarlo_table_records_every_drawn_factor(local_client: Client, tmp_path: Path) -> None:
     """A 2-run Monte Carlo on the 3D backend (0.05 s each): every row holds the factor drawn for
-    every body (mass and inertias) and every suspension element (stiffness, damping), and each
-    is the ratio of the run's rig parameter to the nominal one (the scaled parameters built
-    from the run's own config.toml with and without the uncertainty), not only the seed."""
+    every body (mass, inertias) and every suspension element (stiffness, damping, per direction),
+    and each is the ratio of the run's rig parameter to the nominal one (the scaled parameters
+    built from the run's own config.toml with and without the uncertainty), not only the seed."""
     text = (
         'name = "mc_factors"\nscenario = "scenario2_imbalance_filter_smoke"\n'
         'set = ["duration=0.05", "metrics.window=[0.0, 0.05]"]\n'
@@ -472,13 +472,19 @@ def test_montecarlo_table_records_every_drawn_factor(local_client: Client, tmp_p
         for name in BODY_NAMES:
             want = drawn.bodies[name].mass / nominal.bodies[name].mass
             assert row[f"{prefix}.mass.{name}"] == pytest.approx(want, rel=1e-12)
+            inertia = drawn.bodies[name].inertia / nominal.bodies[name].inertia
+            for want in inertia:  # Ixx, Iyy, Izz: one factor
+                assert row[f"{prefix}.inertia.{name}"] == pytest.approx(want, rel=1e-12)
         springs = {s.name: s for s in drawn.springs}
         springs0 = {s.name: s for s in nominal.springs}
         for name in ELEMENT_NAMES:
             k, k0 = np.asarray(springs[name].stiffness), np.asarray(springs0[name].stiffness)
             c, c0 = np.asarray(springs[name].damping), np.asarray(springs0[name].damping)
-            assert row[f"{prefix}.stiffness.{name}"] == pytest.approx(np.max(k) / np.max(k0), rel=1e-12)
-            assert row[f"{prefix}.damping.{name}"] == pytest.approx(np.max(c) / np.max(c0), rel=1e-12)
+            for i, d in enumerate("xyz"):
+                assert row[f"{prefix}.stiffness.{name}.{d}"] == pytest.approx(k[i] / k0[i], rel=1e-12)
+                assert row[f"{prefix}.damping.{name}.{d}"] == pytest.approx(c[i] / c0[i], rel=1e-12)
+        assert row[f"{prefix}.contact.youngs_modulus"] == row[f"{prefix}.contact.damping"] == 1.0
         seen.append([v for k, v in row.items() if k.startswith(prefix)])
-    assert len(seen[0]) == len(BODY_NAMES) + 2 * len(ELEMENT_NAMES)
+    # mass and inertia per body, stiffness and damping per element and direction, the contact's two
+    assert len(seen[0]) == 2 * len(BODY_NAMES) + 2 * 3 * len(ELEMENT_NAMES) + 2
     assert seen[0] != seen[1]  # two seeds, two rigs

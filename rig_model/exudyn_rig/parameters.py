@@ -90,7 +90,8 @@ class RigParameters:
 def parameter_factors(uncertainty: UncertaintyConfig) -> ParameterFactors:
     """The uncertainty factors the rig model draws for ``uncertainty``: per body
     (:data:`BODY_NAMES`) and per suspension element (:data:`ELEMENT_NAMES`); a pure function of
-    the seed and the stds, so a run's drawn rig can be recorded without building the model."""
+    the seed, the stds and the explicit factors, so a run's rig can be recorded without building
+    the model."""
     return ParameterFactors.draw(uncertainty, list(BODY_NAMES), list(ELEMENT_NAMES))
 
 
