@@ -84,10 +84,11 @@ def format_indices(
 
 
 def plot_indices(
-    config: MorrisConfig | SobolConfig, indices: dict[str, list[dict[str, Any]]], path: Path, labels: int = 5
+    config: MorrisConfig | SobolConfig, indices: dict[str, list[dict[str, Any]]], path: Path, labels: int = 4
 ) -> Path:
-    """One panel per output: mu* against sigma (Morris; a parameter near the diagonal acts
-    non-linearly or with others) or ST against S1 (Sobol), the ``labels`` largest named."""
+    """One panel per output, log-log: mu* against sigma (Morris; a parameter near or above the
+    dashed diagonal sigma = mu* acts non-linearly or with others) or ST against S1 (Sobol), the
+    ``labels`` largest named."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,17 +99,26 @@ def plot_indices(
     fig, axes = plt.subplots(1, len(indices), figsize=(5.2 * len(indices), 4.6), squeeze=False)
     for ax, (column, rows) in zip(axes[0], indices.items(), strict=True):
         xs, ys = np.array([r[xk] for r in rows]), np.array([r[yk] for r in rows])
+        # log axes: the indices span decades; a zero (or a negative Sobol estimate) sits at the floor
+        floor = 0.3 * min([v for v in (*xs, *ys) if v > 0.0], default=1.0)
+        xs, ys = np.maximum(xs, floor), np.maximum(ys, floor)
         ax.scatter(xs, ys, s=18, color="tab:blue")
-        for r in rows[:labels]:
+        for k, r in enumerate(rows[:labels]):
             ax.annotate(
-                short_name(r["name"]), (r[xk], r[yk]), fontsize=7, xytext=(3, 3), textcoords="offset points"
+                short_name(r["name"]),
+                (xs[k], ys[k]),
+                fontsize=7,
+                xytext=(4, -10 * (k % 2) + 2),
+                textcoords="offset points",
             )
-        top = max(float(xs.max()), float(ys.max()), 1e-30)
-        ax.plot([0.0, top], [0.0, top], color="0.7", lw=0.8, ls="--")
+        top = max(float(xs.max()), float(ys.max()))
+        ax.plot([floor, top], [floor, top], color="0.7", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_xlabel("mu*" if morris else "S1")
         ax.set_ylabel("sigma" if morris else "ST")
         ax.set_title(OUTPUTS[column], fontsize=9)
-        ax.grid(alpha=0.3)
+        ax.grid(alpha=0.3, which="both")
     fig.suptitle(f"{'Morris' if morris else 'Sobol'} indices, {len(config.ranges)} parameters", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
