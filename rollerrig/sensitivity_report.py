@@ -61,12 +61,13 @@ def campaign_indices(
 def format_indices(
     config: MorrisConfig | SobolConfig, indices: dict[str, list[dict[str, Any]]], top: int
 ) -> str:
-    """Markdown tables of the ``top`` parameters of each output (all: ``top = 0``)."""
+    """Markdown tables of the ``top`` parameters of each output (all: ``top = 0``); ``+-`` is the
+    half-width of the 95 % bootstrap interval (SALib's ``*_conf``)."""
     morris = isinstance(config, MorrisConfig)
     head = (
-        ["parameter", "mu*", "mu* 95 % conf", "sigma", "mu"]
+        ["parameter", "mu*", "mu* +- (95 %)", "sigma", "mu"]
         if morris
-        else ["parameter", "S1", "S1 conf", "ST", "ST conf"]
+        else ["parameter", "S1", "S1 +- (95 %)", "ST", "ST +- (95 %)"]
     )
     keys = ("mu_star", "mu_star_conf", "sigma", "mu") if morris else ("S1", "S1_conf", "ST", "ST_conf")
     lines = []

@@ -470,7 +470,12 @@ class _Planner:
             return [f"{axis.name}={toml_value(value)}", *derived]
         data = self.base_dump
         for key in axis.keys:
-            where = f"{self.where}: [{axis.kind}.{axis.name}] key '{key}'"
+            section = (
+                f"[scale.{axis.name}] key"
+                if axis.kind == "scale"
+                else f"[{self.c.sensitivity.method}.ranges]"
+            )
+            where = f"{self.where}: {section} '{key}'"
             data = _scaled(data, key.split("."), float(value), where)
         out = []
         for root in dict.fromkeys(_override_root(key, self.base_dump) for key in axis.keys):

@@ -244,3 +244,26 @@ def test_smoke_sweep_on_a_local_dask_cluster(tmp_path: Path, capsys) -> None:
     assert all(math.isfinite(r["mu_star"]) for rs in indices.values() for r in rs)
     assert report_main([str(out), "--top", "2"]) == 0
     assert "| parameter | mu* |" in capsys.readouterr().out
+
+
+def test_a_factor_needs_a_number_in_the_base(tmp_path: Path) -> None:
+    """``model.contact_damping`` is None in the base (the default is the model's): no factor on it."""
+    text = (
+        'name = "t"\nscenario = "scenario2_imbalance_synchronous_smoke"\n[morris]\ntrajectories = 2\n'
+        '[morris.ranges]\n"model.contact_damping" = [0.8, 1.2]\n"model.mu" = [0.9, 1.1]\n'
+    )
+    (tmp_path / "t.toml").write_text(text)
+    with pytest.raises(
+        ConfigError, match=r"\[morris.ranges\] 'model.contact_damping': the base value is None"
+    ):
+        load_sweep(tmp_path / "t.toml")
+
+
+def test_shipped_sobol_sweep_is_saltellis_design() -> None:
+    sweep = load_sweep("sensitivity_sobol")
+    config = sweep.config.sobol
+    assert config is not None
+    x = design(config)
+    assert len(sweep.runs) == len(x) == config.base_samples * (len(config.ranges) + 2)
+    for run, row in zip(sweep.runs, x, strict=True):
+        assert list(run.axes.values()) == pytest.approx(list(row), rel=1e-15)
