@@ -38,7 +38,7 @@ NOT_RUN: dict[str, str] = {
     r"\[-|\[[A-Z]": "a synopsis with optional parts ([--port P], [SCENARIO]), not a command",
     r"--scheduler": "needs a running Dask scheduler (tests/test_campaign.py starts one)",
     r"my_sweep\.toml": "an example of the user's own sweep file",
-    r"^rollerrig sweep (adhesion_speed|imbalance_levels|uncertainty_montecarlo|sensitivity_morris)\b"
+    r"^rollerrig sweep (adhesion_speed|imbalance_levels|uncertainty_montecarlo|sensitivity_(morris|sobol))\b"
     r"(?!_smoke)(?!.*--dry-run)": (
         "a full 3D campaign: minutes to hours (its _smoke variant and --dry-run are run)"
     ),
