@@ -58,7 +58,8 @@ from SALib.sample import sobol as sobol_sample
 from rig_model.base.config import StrictModel
 
 Range = tuple[float, float]
-#: Bootstrap resamples of the confidence intervals (SALib's default).
+#: Bootstrap resamples of the confidence intervals (SALib's default is 100; 1000 steadies the
+#: printed half-widths at no cost next to the runs).
 RESAMPLES = 1000
 
 __all__ = [
@@ -72,8 +73,8 @@ __all__ = [
 
 
 class _SensitivityConfig(StrictModel):
-    """What both methods share: the ``ranges`` (dotted key -> factor ``[low, high]``) and the
-    ``seed`` of the design (and of the bootstrap)."""
+    """What both methods share: the ``ranges`` (dotted key -> factor ``[low, high]``, at least
+    two) and the ``seed`` of the design (and of the bootstrap)."""
 
     seed: int = 0
     ranges: Annotated[dict[str, Range], Field(min_length=2)]
