@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from rig_model.base.config import ConfigError
-from rig_model.exudyn_rig.parameters import rig_contact, rig_parameters
+from rig_model.config import ParameterFactorsConfig
+from rig_model.exudyn_rig.parameters import BODY_NAMES, ELEMENT_NAMES, rig_contact, rig_parameters
 from rollerrig.campaign_store import RUNS_DIR, read_table
 from rollerrig.cli import main
 from rollerrig.scenario import load_scenario
@@ -114,6 +115,10 @@ def test_analysis_needs_every_run() -> None:
     y[3] = np.nan
     with pytest.raises(ValueError, match=r"missing runs \[3\]"):
         analyze(config, x, y)
+
+
+def test_explicit_factors_name_every_body_and_element_of_the_model() -> None:
+    assert set(ParameterFactorsConfig.model_fields) == {*BODY_NAMES, *ELEMENT_NAMES, "contact"}
 
 
 def test_explicit_factors_reach_the_built_rig() -> None:
