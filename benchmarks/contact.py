@@ -2,7 +2,7 @@
 
 Run: ``.venv/bin/python benchmarks/contact.py`` (prints figures; no assertions). The public
 per-pair functions are timed (``detect_contacts``, ``contact_wrench``, ``pair_wrench``: the
-compiled kernels of :mod:`rig_model.contact.kernels` behind their argument checks); the first
+compiled kernels of :mod:`rollerrig.rig_model.contact.kernels` behind their argument checks); the first
 call of the process is timed separately (it loads the kernels from numba's ``__pycache__``
 cache, or compiles them when the cache is missing or stale); ``--cold-jit`` also times a
 compilation from scratch in a subprocess with an empty cache directory.
@@ -35,10 +35,10 @@ from quick import add_quick_flag, apply_quick
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.contact import BodyMotion, contact_wrench, detect_contacts, pair_wrench
-from rig_model.profiles import Profile, build_profile
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.contact import BodyMotion, contact_wrench, detect_contacts, pair_wrench
+from rollerrig.rig_model.profiles import Profile, build_profile
 
 
 def _per_call(fn, calls: int) -> float:
@@ -188,10 +188,10 @@ def _cold_jit_seconds() -> float:
     directory is empty (``NUMBA_CACHE_DIR``): the compilation of all kernels."""
     code = (
         "import time, numpy as np\n"
-        "from rig_model.contact import detect_contacts\n"
-        "from rig_model.contact import BodyMotion, pair_wrench\n"
-        "from rig_model.config import load_rig\n"
-        "from rig_model.profiles import CircularCrown\n"
+        "from rollerrig.rig_model.contact import detect_contacts\n"
+        "from rollerrig.rig_model.contact import BodyMotion, pair_wrench\n"
+        "from rollerrig.rig_model.config import load_rig\n"
+        "from rollerrig.rig_model.profiles import CircularCrown\n"
         "p = CircularCrown(0.09, 0.03)\n"
         "m = BodyMotion(np.zeros(3), np.zeros(3), np.zeros(3))\n"
         "t = time.perf_counter()\n"

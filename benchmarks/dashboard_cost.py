@@ -2,7 +2,7 @@
 and the server's resident memory on a long session.
 
 Speed: runs the same scenario for the same simulated time, in the same chunks, headless
-(``HilSimulation.advance`` in a loop) and with the dashboard (``dashboard.app.serve``, pacing
+(``HilSimulation.advance`` in a loop) and with the dashboard (``rollerrig.dashboard.app.serve``, pacing
 "as fast as possible", the UI thread updating scene, status, panels and tabs; ``--isolation``: the
 simulation in its own process, the dashboard's default, or in a thread of the server's process,
 sharing its interpreter lock) with ``N`` clients:
@@ -40,8 +40,8 @@ from pathlib import Path
 
 from quick import add_quick_flag, apply_quick
 
-from dashboard.app import Dashboard, serve
-from dashboard.session import Isolation
+from rollerrig.dashboard.app import Dashboard, serve
+from rollerrig.dashboard.session import Isolation
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 from rollerrig.simulation import HilSimulation
 
@@ -272,7 +272,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2, help="alternating rounds; the best of each is kept")
     parser.add_argument(
         "--isolation", choices=("process", "thread"), default="process",
-        help="where the dashboard runs the simulation (dashboard.session)",
+        help="where the dashboard runs the simulation (rollerrig.dashboard.session)",
     )  # fmt: skip
     parser.add_argument("--memory", action="store_true", help="resident memory on a long 2D session instead")
     parser.add_argument("--memory-times", type=float, nargs="+", default=[60.0, 600.0])

@@ -1,8 +1,8 @@
 """Where the rig model's own wall time goes: the compiled kernel against Exudyn and its callbacks.
 
 Run: ``.venv/bin/python benchmarks/engine_floor.py [--scenario NAME] [--sim-time S]``. Builds the
-scenario's :class:`rig_model.exudyn_rig.model.RigModel` (no HIL blocks, no rear rigs, torques held at zero)
-and advances it ``S`` simulated seconds three ways, alternating over ``--repeat`` rounds (best
+scenario's :class:`rollerrig.rig_model.exudyn_rig.model.RigModel` (no HIL blocks, no rear rigs, torques held
+at zero) and advances it ``S`` simulated seconds three ways, alternating over ``--repeat`` rounds (best
 kept):
 
 * ``full``: as in a run (the fused kernel at every solver evaluation);
@@ -23,7 +23,7 @@ import time
 
 from quick import add_quick_flag, apply_quick
 
-from rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.exudyn_rig.model import RigModel
 from rollerrig.scenario import load_scenario
 
 CASES = ("full", "no kernel", "no kernel, no state reads")

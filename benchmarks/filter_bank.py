@@ -21,11 +21,11 @@ import numpy as np
 from quick import add_quick_flag, apply_quick
 from scipy import signal
 
-from hil_blocks.estimator import EstimatorConfig, EstimatorInput, TorqueEstimator
-from hil_blocks.multistate_filter import FilterInput, MultiStateFilter, MultiStateFilterConfig
-from rig_model.base.scaling import Scaling
-from rig_model.config import SensorNoiseConfig
-from rig_model.sensors import MeasurementNoise
+from rollerrig.hil_blocks.estimator import EstimatorConfig, EstimatorInput, TorqueEstimator
+from rollerrig.hil_blocks.multistate_filter import FilterInput, MultiStateFilter, MultiStateFilterConfig
+from rollerrig.rig_model.base.scaling import Scaling
+from rollerrig.rig_model.config import SensorNoiseConfig
+from rollerrig.rig_model.sensors import MeasurementNoise
 
 
 def per_tick_us(fn, ticks: int) -> float:

@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 from quick import add_quick_flag, apply_quick
 
-from hil_blocks.multistate_filter import FilterInput, MultiStateFilter, MultiStateFilterConfig
-from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
+from rollerrig.hil_blocks.multistate_filter import FilterInput, MultiStateFilter, MultiStateFilterConfig
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
 
 DT = 1e-3
 COMMANDED = 2000.0  # N m, full scale

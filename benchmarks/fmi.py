@@ -37,11 +37,11 @@ import pythonfmu
 from fmpy.fmi2 import FMU2Slave
 from quick import add_quick_flag, apply_quick
 
-from hil_blocks.torque_demand import TorqueRamp
-from rig_model.base.config import read_toml
 from rollerrig.fmu_block import FmuInstance, FmuTorqueDemand, unzip_fmu
 from rollerrig.fmu_export import export_fmu
+from rollerrig.hil_blocks.torque_demand import TorqueRamp
 from rollerrig.results import to_toml
+from rollerrig.rig_model.base.config import read_toml
 from rollerrig.scenario import load_scenario, resolve_scenario_path
 from rollerrig.simulation import HilSimulation
 

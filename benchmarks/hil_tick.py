@@ -1,7 +1,7 @@
 """Time of one HIL tick (the diagram's blocks for 4 wheelsets) and of the 2D simulation.
 
 Run: ``.venv/bin/python benchmarks/hil_tick.py``. Prints the wall time of one
-:meth:`hil_blocks.diagram.HilDiagram.tick` in the anti-skid phase (filter on and off), its
+:meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick` in the anti-skid phase (filter on and off), its
 per-block costs (each block's ``step_values``, what the tick calls), one sample of the four 2D
 rigs, and the wall time per simulated second of the 2D backend (Scenario 1 and 2 set-up).
 """
@@ -13,10 +13,10 @@ import time
 
 from quick import add_quick_flag, apply_quick
 
-from hil_blocks.diagram import HilConfig, HilDiagram
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation
 

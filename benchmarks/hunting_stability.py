@@ -16,8 +16,8 @@ import argparse
 import numpy as np
 from quick import add_quick_flag, apply_quick
 
-from rig_model.config import load_rig_model
-from rig_model.exudyn_rig.model import RigModel, RigSimulationError
+from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.exudyn_rig.model import RigModel, RigSimulationError
 
 SAMPLE = 0.005  # s
 

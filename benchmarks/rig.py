@@ -6,7 +6,7 @@ with wheelset and roller imbalance, and prints the real-time factor RTF = wall /
 the contact evaluations per step (one evaluation = the four wheel-roller pairs, one compiled
 call) and the share of the wall time spent in the contact model. Micro-benchmarks then time one
 evaluation (four pairs) at the static state, and the public per-pair functions: detection
-(``rig_model.contact.detect_contacts``) and forces (``pair_wrench``) per pair.
+(``rollerrig.rig_model.contact.detect_contacts``) and forces (``pair_wrench``) per pair.
 
     .venv/bin/python benchmarks/rig.py [--duration 1.0] [--solvers implicit explicit variable]
 """
@@ -19,9 +19,9 @@ import time
 import numpy as np
 from quick import add_quick_flag, apply_quick
 
-from rig_model.config import ImbalanceConfig, load_rig_model
-from rig_model.contact import PAIRS, BodyMotion, detect_contacts, pair_wrench, wheel_frame_rotation
-from rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.config import ImbalanceConfig, load_rig_model
+from rollerrig.rig_model.contact import PAIRS, BodyMotion, detect_contacts, pair_wrench, wheel_frame_rotation
+from rollerrig.rig_model.exudyn_rig.model import RigModel
 
 STEPS = {"implicit": 2e-4, "explicit": 5e-4, "variable": 1e-3}
 UNBALANCE = 3e-4  # kg m

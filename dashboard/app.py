@@ -4,14 +4,15 @@
 starts a viser server (the page works offline, viser ships its client) and a :class:`Dashboard`
 on the scenario (default Scenario 2 with the filter). The dashboard wires the parts together:
 
-* :mod:`dashboard.scenario_state` (file, overrides, rebuild parameters) and
-  :mod:`dashboard.session` (the simulation, in a process of its own; it feeds the signal
+* :mod:`rollerrig.dashboard.scenario_state` (file, overrides, rebuild parameters) and
+  :mod:`rollerrig.dashboard.session` (the simulation, in a process of its own; it feeds the signal
   history);
-* :mod:`dashboard.layout` (control panel left, at-a-glance panel right, the 3D rig between),
-  :mod:`dashboard.controls` (Run, Parameters, View tabs), :mod:`dashboard.status`;
-* the views: :mod:`dashboard.scene`, :mod:`dashboard.traces`, :mod:`dashboard.filter_band`,
-  :mod:`dashboard.spectrum`, :mod:`dashboard.compare`, :mod:`dashboard.devices_view`;
-* :mod:`dashboard.ui_loop`: the UI thread updating them at fixed rates.
+* :mod:`rollerrig.dashboard.layout` (control panel left, at-a-glance panel right, the 3D rig between),
+  :mod:`rollerrig.dashboard.controls` (Run, Parameters, View tabs), :mod:`rollerrig.dashboard.status`;
+* the views: :mod:`rollerrig.dashboard.scene`, :mod:`rollerrig.dashboard.traces`,
+  :mod:`rollerrig.dashboard.filter_band`, :mod:`rollerrig.dashboard.spectrum`,
+  :mod:`rollerrig.dashboard.compare`, :mod:`rollerrig.dashboard.devices_view`;
+* :mod:`rollerrig.dashboard.ui_loop`: the UI thread updating them at fixed rates.
 
 GUI callbacks only send commands to the session. All browser tabs see the same server-wide GUI
 and scene; closing one stops nothing, a page opened later gets the current state. Ctrl-C stops
@@ -28,25 +29,25 @@ from pathlib import Path
 
 import viser
 
-from dashboard.braking_view import CHANNELS as BRAKING_CHANNELS
-from dashboard.canceller_view import CHANNELS as CANCELLER_CHANNELS
-from dashboard.compare import CHANNELS as COMPARE_CHANNELS
-from dashboard.compare import CompareView
-from dashboard.controls import PACING_LABELS, Controls
-from dashboard.devices_view import CHANNELS as DEVICES_CHANNELS
-from dashboard.devices_view import DevicesView
-from dashboard.filter_band import CHANNELS as FILTER_CHANNELS
-from dashboard.history import Channel
-from dashboard.layout import GlancePanel, configure_page
-from dashboard.scenario_state import ScenarioState, chunk_quantum
-from dashboard.scene import ContactForce, RigGeometry, RigScene, split_contact_forces
-from dashboard.session import Isolation, Simulation, SimulationSession
-from dashboard.spectrum import CHANNELS as SPECTRUM_CHANNELS
-from dashboard.spectrum import SpectrumView, history_spectrum
-from dashboard.status import StatusView
-from dashboard.traces import DETAIL_PLOTS, TRACE_PLOTS, TracePlots
-from dashboard.ui_loop import Task, UiLoop
-from rig_model.base.config import ConfigError
+from rollerrig.dashboard.braking_view import CHANNELS as BRAKING_CHANNELS
+from rollerrig.dashboard.canceller_view import CHANNELS as CANCELLER_CHANNELS
+from rollerrig.dashboard.compare import CHANNELS as COMPARE_CHANNELS
+from rollerrig.dashboard.compare import CompareView
+from rollerrig.dashboard.controls import PACING_LABELS, Controls
+from rollerrig.dashboard.devices_view import CHANNELS as DEVICES_CHANNELS
+from rollerrig.dashboard.devices_view import DevicesView
+from rollerrig.dashboard.filter_band import CHANNELS as FILTER_CHANNELS
+from rollerrig.dashboard.history import Channel
+from rollerrig.dashboard.layout import GlancePanel, configure_page
+from rollerrig.dashboard.scenario_state import ScenarioState, chunk_quantum
+from rollerrig.dashboard.scene import ContactForce, RigGeometry, RigScene, split_contact_forces
+from rollerrig.dashboard.session import Isolation, Simulation, SimulationSession
+from rollerrig.dashboard.spectrum import CHANNELS as SPECTRUM_CHANNELS
+from rollerrig.dashboard.spectrum import SpectrumView, history_spectrum
+from rollerrig.dashboard.status import StatusView
+from rollerrig.dashboard.traces import DETAIL_PLOTS, TRACE_PLOTS, TracePlots
+from rollerrig.dashboard.ui_loop import Task, UiLoop
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario
 
 SCENE_RATE_HZ = 25.0
@@ -83,7 +84,7 @@ class Dashboard:
     ``Dashboard(server, scenario_path, overrides)`` loads the scenario (``overrides``: ``--set``
     strings of :func:`rollerrig.scenario.load_scenario`, kept for every reset and scenario
     change), starts the session (paused; ``isolation``: the simulation in a process of its own,
-    the default, or in a thread, see :mod:`dashboard.session`) and the UI thread. ``close()``
+    the default, or in a thread, see :mod:`rollerrig.dashboard.session`) and the UI thread. ``close()``
     stops both (not the server).
     """
 

@@ -10,7 +10,7 @@ at-a-glance panel's "Braking" folder shows, over the trace window:
 * the adhesion ahead: the line's pattern (``[hil.line]``, its patches on the base level
   ``hil.adhesion.mu_static`` or the live one of the adhesion slider) over the :data:`AHEAD_M`
   metres in front of the leading wheelset, before any recovery
-  (:meth:`hil_blocks.rail_adhesion.RailAdhesion.pattern`).
+  (:meth:`rollerrig.hil_blocks.rail_adhesion.RailAdhesion.pattern`).
 
 In any other scenario the folder is hidden.
 """
@@ -21,12 +21,12 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import Channel, SignalHistory
-from dashboard.traces import PlotSpec, SeriesSpec, add_trace_plot, window_data
-from hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
-from hil_blocks.rail_adhesion import RailAdhesion, wheelset_offsets
-from rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
+from rollerrig.dashboard.history import Channel, SignalHistory
+from rollerrig.dashboard.traces import PlotSpec, SeriesSpec, add_trace_plot, window_data
+from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
+from rollerrig.hil_blocks.rail_adhesion import RailAdhesion, wheelset_offsets
 from rollerrig.metrics import KMH_PER_MS
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 from rollerrig.scenario import Scenario
 
 AHEAD_M = 500.0

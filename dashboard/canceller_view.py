@@ -1,4 +1,5 @@
-"""The rotation-synchronous canceller's state, for display (:mod:`hil_blocks.synchronous_canceller`).
+"""The rotation-synchronous canceller's state, for display
+(:mod:`rollerrig.hil_blocks.synchronous_canceller`).
 
 Where the bank view shows which band-pass is active, the canceller has no band: it tracks the
 disturbance as a phasor locked to the roller angle. :class:`CancellerStateView` shows, for the
@@ -6,7 +7,7 @@ front wheelset, a line with the rotation frequency, the estimated first-harmonic
 [N m, full scale] and phase [deg], and a plot of the amplitude over the last
 ``AMPLITUDE_WINDOW_S`` seconds next to the disturbance the canceller subtracts: a steady
 amplitude means a locked estimate, a slow swing the beating of wheelset and roller imbalance.
-It has the members of :class:`dashboard.filter_band.BankStateView`: ``update(history,
+It has the members of :class:`rollerrig.dashboard.filter_band.BankStateView`: ``update(history,
 enabled)`` and ``band_hz()``, here the canceller's notch (rotation frequency
 +- ``1 / (2 pi tracking_time)``), which the spectrum marks.
 """
@@ -19,8 +20,8 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import Channel, SignalHistory
-from hil_blocks.synchronous_canceller import SynchronousCancellerConfig
+from rollerrig.dashboard.history import Channel, SignalHistory
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCancellerConfig
 
 AMPLITUDE_WINDOW_S = 5.0
 """Seconds of the amplitude plot."""

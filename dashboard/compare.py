@@ -22,10 +22,10 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import MAX_POINTS, Channel, SignalHistory, minmax_decimate
-from rig_model.base.config import ConfigError
+from rollerrig.dashboard.history import MAX_POINTS, Channel, SignalHistory, minmax_decimate
 from rollerrig.metrics import error_band
 from rollerrig.results import read_csv
+from rollerrig.rig_model.base.config import ConfigError
 
 CHANNELS: tuple[Channel, ...] = (("torque_filtered_full", 0), ("torque_real_full", 0))
 """``C_hat`` and ``C_s`` of the front wheelset."""

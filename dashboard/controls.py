@@ -1,8 +1,8 @@
 """The controls of the page: run, live and rebuild parameters, view options, files.
 
 :class:`Controls` adds the widgets of the Run, Parameters and View tabs of the main panel (each
-callback next to its widget) and turns them into session commands (:mod:`dashboard.session`) or
-changes of the :class:`dashboard.scenario_state.ScenarioState`. Nothing here touches the
+callback next to its widget) and turns them into session commands (:mod:`rollerrig.dashboard.session`) or
+changes of the :class:`rollerrig.dashboard.scenario_state.ScenarioState`. Nothing here touches the
 simulation: the session's thread does, between two chunks.
 """
 
@@ -13,10 +13,15 @@ from typing import Any
 
 import viser
 
-from dashboard.scenario_state import BACKEND_LABELS, RebuildParameters, ScenarioState, scenario_files
-from dashboard.session import SimulationSession
-from dashboard.traces import to_csv
-from rig_model.base.config import ConfigError
+from rollerrig.dashboard.scenario_state import (
+    BACKEND_LABELS,
+    RebuildParameters,
+    ScenarioState,
+    scenario_files,
+)
+from rollerrig.dashboard.session import SimulationSession
+from rollerrig.dashboard.traces import to_csv
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.simulation import RECORD_UNITS
 
 PACING_LABELS = {"real time": "realtime", "as fast as possible": "fast"}

@@ -13,7 +13,7 @@ wheelset; the front roller drive by default) :class:`DevicesView` shows:
   every tick before the min/max decimation;
 * a line with the devices' kind and key parameters (:func:`describe`).
 
-The plots follow the Traces tab's window and decimation (:func:`dashboard.traces.window_data`).
+The plots follow the Traces tab's window and decimation (:func:`rollerrig.dashboard.traces.window_data`).
 With ideal devices the delivered torque is the command (the bogie motor's to the rounding of
 ``/ phi_T * phi_T``) and the measured speed the true one plus the measurement noise, if on: the
 curves coincide.
@@ -27,9 +27,9 @@ from typing import Literal
 import numpy as np
 import viser
 
-from dashboard.history import MAX_POINTS, Channel, SignalHistory
-from dashboard.traces import PlotSpec, SeriesSpec, add_trace_plot, placeholder, window_data
-from rig_model.config import DevicesConfig, DriveConfig
+from rollerrig.dashboard.history import MAX_POINTS, Channel, SignalHistory
+from rollerrig.dashboard.traces import PlotSpec, SeriesSpec, add_trace_plot, placeholder, window_data
+from rollerrig.rig_model.config import DevicesConfig, DriveConfig
 
 DriveKind = Literal["roller", "bogie"]
 DRIVES: dict[str, tuple[DriveKind, int]] = {

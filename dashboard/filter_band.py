@@ -1,6 +1,6 @@
 """The multi-state filter's bank and its selector, for display (paper section 3.4, Figs 9-10).
 
-The gain curves ``|H_i(j omega)|`` of every band-pass of :class:`hil_blocks.multistate_filter.
+The gain curves ``|H_i(j omega)|`` of every band-pass of :class:`rollerrig.hil_blocks.multistate_filter.
 MultiStateFilter` over the imbalance range (62.8-200 rad/s, a little beyond on both sides), the
 band that the selector picks for the current speed ``w_hat`` drawn thick, and a marker on it at
 ``w_hat``: as the speed changes, the marker and the highlighted curve move across the bank.
@@ -8,7 +8,7 @@ band that the selector picks for the current speed ``w_hat`` drawn thick, and a 
 :class:`BankStateView` is the filter-state element of the at-a-glance panel for the bank: the
 line of :meth:`BandState.describe` and the bank plot, updated from ``w_hat`` of the front
 wheelset (its :data:`CHANNELS` in the signal history). A view of another disturbance filter (the
-rotation-synchronous canceller, :mod:`dashboard.canceller_view`) goes beside it with the same
+rotation-synchronous canceller, :mod:`rollerrig.dashboard.canceller_view`) goes beside it with the same
 members: ``CHANNELS`` it reads, ``update(history, enabled)`` and ``band_hz()`` (what the
 spectrum marks).
 """
@@ -22,8 +22,8 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import Channel, SignalHistory
-from hil_blocks.multistate_filter import NO_BAND, MultiStateFilter
+from rollerrig.dashboard.history import Channel, SignalHistory
+from rollerrig.hil_blocks.multistate_filter import NO_BAND, MultiStateFilter
 
 N_OMEGA = 120
 """Points of the gain curves along omega."""

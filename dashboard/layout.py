@@ -5,7 +5,7 @@ left (status line, then the tabs Run, Parameters, Traces, Spectrum, Compare, Dev
 two rows), the 3D rig in the middle, and docked right the at-a-glance panel
 (:class:`GlancePanel`): the live torque of the front wheelset (real ``C_s``, estimated ``C~``,
 filtered ``C_hat``), the speed error and the state of the disturbance filter, and in a braking
-scenario the braking view (:class:`dashboard.braking_view.BrakingView`). viser 1.1 docks
+scenario the braking view (:class:`rollerrig.dashboard.braking_view.BrakingView`). viser 1.1 docks
 standalone panels (``gui.add_panel``, ``dock_left`` / ``dock_right`` / ``dock_below``) beside its
 main panel; the user can still move, float or minimise each.
 """
@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import viser
 
-from dashboard.braking_view import BrakingView
-from dashboard.canceller_view import CancellerStateView
-from dashboard.filter_band import BankStateView
-from dashboard.history import SignalHistory
-from dashboard.traces import LIVE_PLOTS, TracePlots
-from hil_blocks.multistate_filter import MultiStateFilter, MultiStateFilterConfig
-from hil_blocks.synchronous_canceller import SynchronousCancellerConfig
+from rollerrig.dashboard.braking_view import BrakingView
+from rollerrig.dashboard.canceller_view import CancellerStateView
+from rollerrig.dashboard.filter_band import BankStateView
+from rollerrig.dashboard.history import SignalHistory
+from rollerrig.dashboard.traces import LIVE_PLOTS, TracePlots
+from rollerrig.hil_blocks.multistate_filter import MultiStateFilter, MultiStateFilterConfig
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCancellerConfig
 from rollerrig.scenario import Scenario
 
 MAIN_PANEL_WIDTH = 330
@@ -39,11 +39,11 @@ def configure_page(server: viser.ViserServer) -> None:
 
 
 class GlancePanel:
-    """The right panel: live traces of :data:`dashboard.traces.LIVE_PLOTS` and, in its
+    """The right panel: live traces of :data:`rollerrig.dashboard.traces.LIVE_PLOTS` and, in its
     "Disturbance filter" folder, the state of the scenario's filter: the bank view
-    (:class:`dashboard.filter_band.BankStateView`) or the canceller view
-    (:class:`dashboard.canceller_view.CancellerStateView`), the other one hidden; its "Braking"
-    folder (:class:`dashboard.braking_view.BrakingView`), shown in a braking scenario only."""
+    (:class:`rollerrig.dashboard.filter_band.BankStateView`) or the canceller view
+    (:class:`rollerrig.dashboard.canceller_view.CancellerStateView`), the other one hidden; its "Braking"
+    folder (:class:`rollerrig.dashboard.braking_view.BrakingView`), shown in a braking scenario only."""
 
     def __init__(
         self,

@@ -3,7 +3,7 @@
 :class:`ScenarioState` holds the loaded scenario (file and ``--set`` overrides, kept for every
 reset and scenario change) and the :class:`RebuildParameters` set in the page (imbalance,
 backend), builds the session's simulations from them and writes the current parameters back as
-a scenario file (Save parameters). No widget here: :mod:`dashboard.controls` shows it.
+a scenario file (Save parameters). No widget here: :mod:`rollerrig.dashboard.controls` shows it.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from rig_model.base.config import ConfigError, read_toml
 from rollerrig.catalog import is_scenario_file
 from rollerrig.results import to_toml
+from rollerrig.rig_model.base.config import ConfigError, read_toml
 from rollerrig.scenario import SCENARIO_DIR, Scenario, apply_overrides, load_scenario, resolve_scenario_path
 from rollerrig.simulation import HilSimulation
 

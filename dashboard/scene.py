@@ -1,8 +1,8 @@
 """The 3D rig in the viser scene: meshes revolved from the real profiles, moving with the run.
 
-Geometry (scaled rig, metres, the frames of :mod:`rig_model.exudyn_rig.model`: x forward, y left, z up, roller
-tops at z = 0): each wheelset is the revolution of its two wheel profiles ``w(y)`` (paper eq. (1),
-:mod:`rig_model.profiles`) about the axle plus the axle; each roller the revolution of its two
+Geometry (scaled rig, metres, the frames of :mod:`rollerrig.rig_model.exudyn_rig.model`: x forward, y left, z
+up, roller tops at z = 0): each wheelset is the revolution of its two wheel profiles ``w(y)`` (paper eq. (1),
+:mod:`rollerrig.rig_model.profiles`) about the axle plus the axle; each roller the revolution of its two
 running-band profiles ``r(y)`` (eq. (3)) plus the shaft. The bogie frame (side beams and transom)
 and the half carbody are boxes; primary and secondary suspensions are drawn as cylinders between their
 two bodies; every contact point carries its normal force (red) and tangential force (green) arrow.
@@ -22,9 +22,9 @@ import numpy as np
 import viser
 from scipy.spatial.transform import Rotation
 
-from rig_model.base.rig import RigConfig
-from rig_model.base.vehicle import VehicleConfig
-from rig_model.profiles import Mirrored, Profile, build_profile
+from rollerrig.rig_model.base.rig import RigConfig
+from rollerrig.rig_model.base.vehicle import VehicleConfig
+from rollerrig.rig_model.profiles import Mirrored, Profile, build_profile
 
 Pose = tuple[np.ndarray, np.ndarray]
 """(position [m] (3,), rotation matrix (3, 3)) of a body in the global frame."""
@@ -57,8 +57,8 @@ class RigGeometry:
     """Scaled rig dimensions [m] and profiles for drawing, from the vehicle (full scale) and rig.
 
     Heights are above the roller tops (static, before the contact approach). The same conversions
-    as :mod:`rig_model.exudyn_rig.parameters` (lengths / phi_L); the wheel profile as read is the left
-    wheel's, the right wheel uses its mirror image (:mod:`rig_model.profiles`).
+    as :mod:`rollerrig.rig_model.exudyn_rig.parameters` (lengths / phi_L); the wheel profile as read is the
+    left wheel's, the right wheel uses its mirror image (:mod:`rollerrig.rig_model.profiles`).
     """
 
     wheel_left: Profile
@@ -229,7 +229,8 @@ class ContactForce:
 
 
 PAIR_SIDES = {"front_left": (0, 1), "front_right": (0, -1), "rear_left": (1, 1), "rear_right": (1, -1)}
-"""Contact pair name -> (wheelset index, side +1 left / -1 right), as in :mod:`rig_model.contact`."""
+"""Contact pair name -> (wheelset index, side +1 left / -1 right), as in
+:mod:`rollerrig.rig_model.contact`."""
 
 
 def roller_normal(profile: Profile, point_band: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@
 pacing, live parameters, a function to run on the simulation) and receives :class:`Snapshot`
 objects, immutable records of the state after a chunk (time, body poses, contacts, live
 parameters), with the recorded rows the UI has not seen yet, which go into a
-:class:`dashboard.history.SignalHistory` (:attr:`SimulationSession.history`; a reset keeps the
+:class:`rollerrig.dashboard.history.SignalHistory` (:attr:`SimulationSession.history`; a reset keeps the
 run before it as :attr:`SimulationSession.previous_history`). So no chunk copies the whole record
 and the memory of a long session stays bounded; the UI reads the history's windows.
 
@@ -19,7 +19,7 @@ the messages. Where it runs is the session's ``isolation``:
   functions given to :meth:`SimulationSession.call` are pickled with ``cloudpickle`` (closures
   and lambdas work; what they capture is copied, so the factory is sent again with every
   reset and picks up the parameters changed since); results and snapshots come back pickled.
-  As with every "spawn" process, a script that starts a session (or ``dashboard.app.serve``)
+  As with every "spawn" process, a script that starts a session (or ``rollerrig.dashboard.app.serve``)
   must do so under ``if __name__ == "__main__":`` (the child imports the script's module).
 * ``"thread"``: in a thread of this process, the same messages handed over directly (for a
   simulation that cannot be pickled, or to debug it with breakpoints).
@@ -59,8 +59,8 @@ from typing import Any, Literal, Protocol
 import cloudpickle
 import numpy as np
 
-from dashboard.history import Channel, SignalHistory
-from dashboard.scene import ContactForce, Pose
+from rollerrig.dashboard.history import Channel, SignalHistory
+from rollerrig.dashboard.scene import ContactForce, Pose
 
 Pacing = Literal["realtime", "fast"]
 State = Literal["paused", "running", "finished", "error"]

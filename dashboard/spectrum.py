@@ -19,7 +19,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import Channel, SignalHistory
+from rollerrig.dashboard.history import Channel, SignalHistory
 from rollerrig.spectrum import psd_floor, welch_psd
 
 SPECTRUM_S = 4.0

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import viser
 
-from dashboard.session import Snapshot
+from rollerrig.dashboard.session import Snapshot
 
 
 class StatusView:

@@ -4,7 +4,7 @@ The plots (full-scale torques, paper Figs 11-17): real, estimated and filtered t
 wheelset of the front bogie (the rig), ``w_ws`` and ``w_hat``, the speed error ``w_ws - w_hat``
 front and rear, the lateral displacement ``Gy`` front and rear, the roller motor torques and the
 anti-skid state. :data:`LIVE_PLOTS` (front torque, speed error) are on the at-a-glance panel,
-:data:`DETAIL_PLOTS` in the Traces tab. Data come from a :class:`dashboard.history.SignalHistory`:
+:data:`DETAIL_PLOTS` in the Traces tab. Data come from a :class:`rollerrig.dashboard.history.SignalHistory`:
 the last ``window`` seconds, min/max-decimated to at most ``MAX_POINTS`` points per series.
 
 Two rules keep every plot current whichever tab or panel is shown (viser's uPlot keeps the x
@@ -26,7 +26,7 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
-from dashboard.history import MAX_POINTS, Channel, SignalHistory
+from rollerrig.dashboard.history import MAX_POINTS, Channel, SignalHistory
 
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b")
 

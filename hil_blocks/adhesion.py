@@ -36,7 +36,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 
 class AdhesionConfig(StrictModel):
@@ -87,7 +87,7 @@ class AdhesionLaw:
     """``mu(delta)``: Johnson-Vermeulen micro-slip + Polach-type fall to dynamic friction.
 
     The class holds the validated parameters; :meth:`set_levels` moves the friction levels
-    (the virtual rail's available adhesion, :mod:`hil_blocks.rail_adhesion`), the shape
+    (the virtual rail's available adhesion, :mod:`rollerrig.hil_blocks.rail_adhesion`), the shape
     (``delta_peak``, ``delta_decay``) stays.
     """
 

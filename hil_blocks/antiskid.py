@@ -35,7 +35,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 
 class AntiSkidConfig(StrictModel):

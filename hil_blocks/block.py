@@ -9,7 +9,7 @@ state and has these methods:
   docstring says which of its outputs react to the input only one tick later.
 * ``step_values(...)``: the same step on plain floats, the input record's fields as arguments
   and the output record's fields returned as a tuple in their order (``step`` wraps it; the
-  filters' ``step_all`` takes one sequence per field). :meth:`hil_blocks.diagram.HilDiagram.tick`
+  filters' ``step_all`` takes one sequence per field). :meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick`
   calls it, so a tick builds no records: a slotted dataclass costs about 0.15 us, a tuple
   0.03 us, and a tick would build some 40.
 * ``reset()`` puts the state back to its initial value.
@@ -17,7 +17,7 @@ state and has these methods:
 Live changes (adhesion level, filter on/off, torque demand scale) are public methods of the block
 that owns the parameter (``RailAdhesion.set_mu``, ``MultiStateFilter.set_enabled``,
 ``TorqueRamp.set_scale`` ...), never writes into a block from outside. The wiring of the blocks
-is :mod:`hil_blocks.diagram`. Inputs and outputs are ``dataclass(slots=True)`` records of plain
+is :mod:`rollerrig.hil_blocks.diagram`. Inputs and outputs are ``dataclass(slots=True)`` records of plain
 floats; treat them as values.
 """
 

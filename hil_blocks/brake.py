@@ -8,7 +8,7 @@ pressure, or a ``profile`` of ``(t, level)`` points (linear in between, held aft
 
 Cylinder (one per wheelset, pressure ``p`` [bar]): the demand and the WSP valve command reach
 the cylinder after the dead time ``T_d`` (valves and pipe), then, per valve state (the states
-of :mod:`hil_blocks.wsp`)::
+of :mod:`rollerrig.hil_blocks.wsp`)::
 
     apply  (0):  dp/dt = (p_demand - p) / tau_fill       distributor fills (or releases)
     hold   (1):  dp/dt = 0                               hold valve closed
@@ -23,7 +23,7 @@ friction and radius in one gain), with the return spring's pressure ``p_0``::
 
 negative: it opposes the forward rolling wheel (``w > 0``). A friction brake cannot turn a
 wheel backwards: on a locked wheel (``w = 0``) it holds with just the torque that keeps the
-wheel at rest (the diagram applies ``max(C_brake, T r)``, :mod:`hil_blocks.diagram`).
+wheel at rest (the diagram applies ``max(C_brake, T r)``, :mod:`rollerrig.hil_blocks.diagram`).
 
 Parameters (full scale; docs/braking.md gives the reasoning): ``pressure_max`` 3.8 bar, the
 maximum brake-cylinder pressure of a UIC passenger brake (UIC 540 / EN 15355: 3.8 +- 0.1 bar);
@@ -58,10 +58,10 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 APPLY, HOLD, DUMP, REFILL = 0, 1, 2, 3
-"""Valve states (the WSP's commands, :mod:`hil_blocks.wsp`)."""
+"""Valve states (the WSP's commands, :mod:`rollerrig.hil_blocks.wsp`)."""
 
 
 class BrakeCylinderConfig(StrictModel):

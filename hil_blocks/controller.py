@@ -44,8 +44,8 @@ measurement).
 
 Example::
 
-    >>> from rig_model.base.rig import load_rig
-    >>> from rig_model.base.vehicle import load_vehicle
+    >>> from rollerrig.rig_model.base.rig import load_rig
+    >>> from rollerrig.rig_model.base.vehicle import load_vehicle
     >>> ctl = Controller(ControllerConfig(), load_vehicle("vehicles/manchester_wagon.toml"),
     ...                  load_rig("rigs/mdm_1to5.toml"), dt=1e-3)
     >>> u = ControllerInput(motor_torque_full=0.0, tangential_force_full=0.0, omega_ws=150.0,
@@ -61,9 +61,9 @@ from typing import Annotated
 
 from pydantic import Field
 
-from rig_model.base.config import StrictModel
-from rig_model.base.rig import RigConfig
-from rig_model.base.vehicle import VehicleConfig
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.rig import RigConfig
+from rollerrig.rig_model.base.vehicle import VehicleConfig
 
 
 class ControllerConfig(StrictModel):

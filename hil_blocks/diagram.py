@@ -1,7 +1,7 @@
 """The HIL diagram of the paper's Fig. 2: every block of one vehicle, wired in one place.
 
 Per wheelset ``i = 1..4`` (1 leads; 1-2 front bogie on the MDM rig, 3-4 rear bogie on the
-virtual second rig; :data:`rig_model.base.vehicle.N_WHEELSETS`), one :meth:`HilDiagram.tick`
+virtual second rig; :data:`rollerrig.rig_model.base.vehicle.N_WHEELSETS`), one :meth:`HilDiagram.tick`
 at the sample time ``t_k = k dt``, in the order of the data flow (Simulink discrete-block
 discipline: each block gives its outputs from its state, then updates it)::
 
@@ -54,7 +54,7 @@ measurement noise and the 2D rig's stand-in imbalance belong to the rig side.
 The torque demand, the anti-skid, the controller and the WSP can be given as blocks
 (``demand``, ``antiskids``, ``controllers``, ``wsps``: an FMU
 block of the experiment layer, :mod:`rollerrig.fmu_block`, or the held input of an exported FMU,
-:mod:`rollerrig.fmu_slave`); a section with ``kind = "fmu"`` (:mod:`hil_blocks.fmu_config`)
+:mod:`rollerrig.fmu_slave`); a section with ``kind = "fmu"`` (:mod:`rollerrig.hil_blocks.fmu_config`)
 must be.
 
 Live changes go to the blocks that own them: :meth:`HilDiagram.set_mu` (the virtual rail),
@@ -78,26 +78,27 @@ from typing import Annotated, Any, Literal, Protocol
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from hil_blocks.adhesion import AdhesionConfig
-from hil_blocks.antiskid import AntiSkid, AntiSkidConfig
-from hil_blocks.brake import APPLY, BrakeConfig, BrakeCylinder, BrakeDemand
-from hil_blocks.controller import Controller, ControllerConfig
-from hil_blocks.estimator import EstimatorConfig, TorqueEstimator
-from hil_blocks.fmu_config import FmuBlockConfig, builtin_or_fmu
-from hil_blocks.multistate_filter import DisturbanceFilter, MultiStateFilter, MultiStateFilterConfig
-from hil_blocks.rail_adhesion import LineConfig, RailAdhesion
-from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
-from hil_blocks.torque_demand import TorqueRamp, TorqueRampConfig
-from hil_blocks.virtual_train import VirtualTrain, VirtualTrainConfig
-from hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig
-from hil_blocks.wsp import Wsp, WspConfig
-from rig_model.base.config import StrictModel
-from rig_model.base.rig import RigConfig
-from rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
+from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.hil_blocks.antiskid import AntiSkid, AntiSkidConfig
+from rollerrig.hil_blocks.brake import APPLY, BrakeConfig, BrakeCylinder, BrakeDemand
+from rollerrig.hil_blocks.controller import Controller, ControllerConfig
+from rollerrig.hil_blocks.estimator import EstimatorConfig, TorqueEstimator
+from rollerrig.hil_blocks.fmu_config import FmuBlockConfig, builtin_or_fmu
+from rollerrig.hil_blocks.multistate_filter import DisturbanceFilter, MultiStateFilter, MultiStateFilterConfig
+from rollerrig.hil_blocks.rail_adhesion import LineConfig, RailAdhesion
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
+from rollerrig.hil_blocks.torque_demand import TorqueRamp, TorqueRampConfig
+from rollerrig.hil_blocks.virtual_train import VirtualTrain, VirtualTrainConfig
+from rollerrig.hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig
+from rollerrig.hil_blocks.wsp import Wsp, WspConfig
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.rig import RigConfig
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
 
 class Measurement(Protocol):
-    """What the rig's sensors give (one entry per wheelset): :class:`rig_model.sensors.RigMeasurements`."""
+    """What the rig's sensors give (one entry per wheelset):
+    :class:`rollerrig.rig_model.sensors.RigMeasurements`."""
 
     roller_speed: Sequence[float]  # w_rm [rad/s about +y]
     roller_angle: Sequence[float]  # encoder angle [rad]
@@ -105,7 +106,7 @@ class Measurement(Protocol):
 
 
 class TorqueDemandBlock(Protocol):
-    """The torque-demand block: :class:`hil_blocks.torque_demand.TorqueRamp` or a stand-in."""
+    """The torque-demand block: :class:`rollerrig.hil_blocks.torque_demand.TorqueRamp` or a stand-in."""
 
     def reset(self) -> None: ...
 
@@ -114,7 +115,7 @@ class TorqueDemandBlock(Protocol):
 
 
 class AntiSkidBlock(Protocol):
-    """The anti-skid block of one wheelset: :class:`hil_blocks.antiskid.AntiSkid` or a stand-in."""
+    """The anti-skid block of one wheelset: :class:`rollerrig.hil_blocks.antiskid.AntiSkid` or a stand-in."""
 
     def reset(self) -> None: ...
 
@@ -125,7 +126,7 @@ class AntiSkidBlock(Protocol):
 
 
 class ControllerBlock(Protocol):
-    """The controller of one wheelset: :class:`hil_blocks.controller.Controller` or a stand-in."""
+    """The controller of one wheelset: :class:`rollerrig.hil_blocks.controller.Controller` or a stand-in."""
 
     def reset(self) -> None: ...
 
@@ -142,7 +143,7 @@ class ControllerBlock(Protocol):
 
 
 class WspBlock(Protocol):
-    """The WSP of one wheelset: :class:`hil_blocks.wsp.Wsp` or a stand-in."""
+    """The WSP of one wheelset: :class:`rollerrig.hil_blocks.wsp.Wsp` or a stand-in."""
 
     def reset(self) -> None: ...
 

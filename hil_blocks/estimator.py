@@ -28,7 +28,7 @@ phase at the imbalance frequencies only changes the disturbance that the multi-s
 then removes; the true torque (< 10 Hz) sees less than 3.3 deg.
 
 Robust variant (issue 23): ``inertia = "identified"`` replaces ``J_w`` by its online estimate
-(:mod:`hil_blocks.inertia_identifier`: a scalar Kalman filter on ``C_ref - T_hat r = J_w
+(:mod:`rollerrig.hil_blocks.inertia_identifier`: a scalar Kalman filter on ``C_ref - T_hat r = J_w
 dw_hat/dt``, band-passed to the anti-skid's cycles), because the wheelset inertia, not the
 suspensions, carries the estimation error on rigs that differ from the nominal one.
 
@@ -36,12 +36,12 @@ Sign conventions: ``T_mis`` is positive when the wheel drives the roller (tracti
 positive motor torque ``C`` accelerates the wheel forward (``w_hat > 0``, ``w_rm < 0``).
 
 Which inertia: the paper says ``J_B``, "the total inertia of the axle/roller system". But
-``T_mis`` is the contact force carried by the roller support (:mod:`rig_model.sensors`), so the
+``T_mis`` is the contact force carried by the roller support (:mod:`rollerrig.rig_model.sensors`), so the
 wheel alone obeys ``J_w dw/dt = C - T r`` and the inertia that belongs here is the wheelset's
 (plus what turns with it), ``J_w``; with ``J_B = J_w + J_R (r/R)^2`` the estimate would carry
 ``J_R (r/R)^2 dw/dt`` too much, which the controller's linear term feeds back with the gain
 ``1 - J_B phi_T / J`` (-2.2 on the default rig) and the loop loses tracking. ``J_B`` stays the
-controller's symbol (:mod:`hil_blocks.controller`).
+controller's symbol (:mod:`rollerrig.hil_blocks.controller`).
 
 Example::
 
@@ -62,15 +62,15 @@ import numpy as np
 from pydantic import Field
 from scipy import signal
 
-from hil_blocks.inertia_identifier import InertiaIdentifier, InertiaIdentifierConfig
-from rig_model.base.config import StrictModel
-from rig_model.base.scaling import Scaling
+from rollerrig.hil_blocks.inertia_identifier import InertiaIdentifier, InertiaIdentifierConfig
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.scaling import Scaling
 
 
 class EstimatorConfig(StrictModel):
     """Torque estimator settings (paper 3.4). ``inertia``: ``"nominal"`` (the paper's estimator,
     ``J_w`` of the vehicle data) or ``"identified"`` (``J_w`` identified online on the rig,
-    :mod:`hil_blocks.inertia_identifier`, with ``inertia_identifier``'s settings)."""
+    :mod:`rollerrig.hil_blocks.inertia_identifier`, with ``inertia_identifier``'s settings)."""
 
     inertia: Literal["nominal", "identified"] = Field(
         "nominal", description="J_w of the vehicle data (paper) or identified on the rig"

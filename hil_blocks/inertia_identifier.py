@@ -1,6 +1,6 @@
 """Online identification of the rig wheelset's spin inertia for the torque estimate (issue 23).
 
-Why: the paper's estimate ``C~ = T_hat r + J_w dw_hat/dt`` (:mod:`hil_blocks.estimator`, paper
+Why: the paper's estimate ``C~ = T_hat r + J_w dw_hat/dt`` (:mod:`rollerrig.hil_blocks.estimator`, paper
 3.4) takes ``J_w`` from the vehicle's data (``Iyy / phi_T``). On a rig whose wheelset is not
 the nominal one (masses and inertias within 5 %, the Monte Carlo of ``docs/campaigns.md``), the
 anti-skid's torque cycles accelerate the wheel hard and the term ``(J_nominal - J_true) dw/dt``
@@ -38,7 +38,7 @@ prior. ``J`` is held within ``[1 - 3 prior_std, 1 + 3 prior_std] J_nominal``.
 
 What it assumes: the drive's torque follows its reference within the band (a gain error ``g``
 of the drive becomes ``J (g - 1) dw/dt`` in ``y``, i.e. it is absorbed into ``J``), and pure
-rolling between wheel and roller (``x`` from the roller encoder, :mod:`hil_blocks.estimator`).
+rolling between wheel and roller (``x`` from the roller encoder, :mod:`rollerrig.hil_blocks.estimator`).
 Discrete-block order: :meth:`InertiaIdentifier.step_values` returns the estimate held since the
 previous tick (used in this tick's ``C~``), then updates it (a one-tick delay on ``J``).
 
@@ -61,7 +61,7 @@ from typing import Annotated
 from pydantic import Field, model_validator
 from scipy import signal
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 
 class InertiaIdentifierConfig(StrictModel):

@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, model_validator
 from scipy import optimize, signal
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 NO_BAND = -1
 """``FilterOutput.band`` when ``omega`` lies outside [omega_min, omega_max]: nothing is subtracted."""
@@ -167,7 +167,7 @@ class DisturbanceFilter(ABC):
     """A disturbance filter serving all wheelsets, as the diagram uses it: the bank
     (:class:`MultiStateFilter`) or the synchronous canceller. A filter implements ``reset``,
     ``set_enabled`` and ``step_values`` (one sequence per :class:`FilterInput` field, one
-    :class:`FilterOutput` tuple per channel; :mod:`hil_blocks.block`); ``step`` and ``step_all``
+    :class:`FilterOutput` tuple per channel; :mod:`rollerrig.hil_blocks.block`); ``step`` and ``step_all``
     on records follow from it."""
 
     @abstractmethod

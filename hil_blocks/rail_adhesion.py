@@ -3,7 +3,7 @@
 One block owns the adhesion state of the line (``DESIGN.md``, "Where the next parts go"): the
 wheelset blocks read their available adhesion from it, and it takes back the energy their
 contacts dissipate. Full scale, SI; the line coordinate ``s`` [m] is the carbody's position
-``x_c`` of :class:`hil_blocks.virtual_train.VirtualTrain` (0 at the start of the run, travel
+``x_c`` of :class:`rollerrig.hil_blocks.virtual_train.VirtualTrain` (0 at the start of the run, travel
 in +s).
 
 **Wheelset positions.** Wheelset ``i`` (1 leads) runs at ``s_i = x_c + e_i`` with the offsets
@@ -17,7 +17,7 @@ so a patch that starts at ``s_p`` reaches wheelset ``i`` when the carbody is at 
 The base level of the whole line is ``[hil.adhesion]`` (``mu_static``, ``mu_dynamic``); each
 ``[[hil.line.patches]]`` entry replaces it on ``[start, end)`` (``end`` omitted: to the end of
 the line; a later patch wins where patches overlap). The shape of the creep curve
-(``delta_peak``, ``delta_decay``, :mod:`hil_blocks.adhesion`) is the same everywhere.
+(``delta_peak``, ``delta_decay``, :mod:`rollerrig.hil_blocks.adhesion`) is the same everywhere.
 
 **Recovery by the dissipated energy** (the cleaning effect of large sliding, Allotta, Meli,
 Ridolfi, Rindi, Tribology International 69 (2014) 128-140: the energy dissipated in the contact
@@ -47,7 +47,7 @@ the powers it is given (those of the previous tick's contacts: a unit delay).
 
 Example::
 
-    >>> from rig_model.base.vehicle import load_vehicle
+    >>> from rollerrig.rig_model.base.vehicle import load_vehicle
     >>> rail = RailAdhesion(LineConfig(patches=[AdhesionPatch(start=20.0, mu_static=0.02,
     ...     mu_dynamic=0.016)]), AdhesionConfig(), load_vehicle("vehicles/manchester_wagon.toml"), 1e-3)
     >>> mu_s, mu_d, grade = rail.step_values(10.0, (0.0, 0.0, 0.0, 0.0))
@@ -64,9 +64,9 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from hil_blocks.adhesion import AdhesionConfig
-from rig_model.base.config import StrictModel
-from rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
+from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
 
 class AdhesionPatch(StrictModel):
@@ -188,7 +188,8 @@ class RailAdhesion:
     def set_mu(self, mu_static: float) -> None:
         """Base level of the line from now on (the dashboard's adhesion control); the dynamic
         friction keeps its ratio to the static one (the one rule,
-        :meth:`hil_blocks.adhesion.AdhesionConfig.with_mu_static`). Patches keep their own levels."""
+        :meth:`rollerrig.hil_blocks.adhesion.AdhesionConfig.with_mu_static`). Patches keep their own
+        levels."""
         if not 0.0 < mu_static <= 1.0:
             raise ValueError(f"RailAdhesion.set_mu: mu must be in (0, 1], got {mu_static!r}")
         base = self._adhesion.model_copy(update={"mu_static": self._base[0], "mu_dynamic": self._base[1]})

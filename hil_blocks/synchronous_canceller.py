@@ -1,6 +1,6 @@
 """Rotation-synchronous canceller: removes the imbalance disturbance locked to the roller angle.
 
-The alternative to the paper's multi-state band-pass bank (:mod:`hil_blocks.multistate_filter`)
+The alternative to the paper's multi-state band-pass bank (:mod:`rollerrig.hil_blocks.multistate_filter`)
 for the same job (paper 3.4: extract ``C_D`` from ``C~ = C_s + C_D + N`` "without modifying the
 real torque"). The imbalance of the wheelset and of its roller (paper 3.1.3,
 ``C_D = A sin(omega t + phi)``, ``A ~ m r omega^2``) is locked to their rotation angles, and the
@@ -58,7 +58,7 @@ locked to the measured angle and does not turn, more slowly). Per line:
   w_n^2)``: a turning phasor is left with only ``(Delta tau)^2``.
 
 Why order 1 is the default: the HIL closes a loop around the canceller. ``C_hat`` feeds the
-controller's linear term (gain ``1 - J_B phi_T / J``, :mod:`hil_blocks.controller`), which
+controller's linear term (gain ``1 - J_B phi_T / J``, :mod:`rollerrig.hil_blocks.controller`), which
 drives the roller, and the 3D rig returns part of that in ``C~``: at the rotation frequency
 ``C~ = P + L C_hat`` (``P`` the imbalance). The averaged adaptation then reads
 ``dX/dt = K(s) (P - X) / (1 - L)``: it converges to ``X = P`` (the loop sees no disturbance
@@ -92,7 +92,7 @@ mid-run starts from current estimates.
 Example::
 
     >>> import math
-    >>> from hil_blocks.multistate_filter import FilterInput
+    >>> from rollerrig.hil_blocks.multistate_filter import FilterInput
     >>> c = SynchronousCanceller(SynchronousCancellerConfig(), dt=1e-3)
     >>> for k in range(2000):        # 300 N m at 150 rad/s on top of 2 kN m of commanded torque
     ...     theta = -150.0 * k * 1e-3
@@ -112,8 +112,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
-from hil_blocks.multistate_filter import NO_BAND, DisturbanceFilter
-from rig_model.base.config import StrictModel
+from rollerrig.hil_blocks.multistate_filter import NO_BAND, DisturbanceFilter
+from rollerrig.rig_model.base.config import StrictModel
 
 EQUAL_RADII = 1e-9
 """``|kappa - 1|`` up to which wheelset and roller are one rotor (one line, one phasor set)."""
@@ -145,7 +145,7 @@ class SynchronousCancellerConfig(StrictModel):
 
 class SynchronousCanceller(DisturbanceFilter):
     """Alpha-beta harmonic tracker of the imbalance disturbance for ``channels`` wheelsets (see
-    the module docstring). Same contract as :class:`hil_blocks.multistate_filter.MultiStateFilter`:
+    the module docstring). Same contract as :class:`rollerrig.hil_blocks.multistate_filter.MultiStateFilter`:
     ``step(u)`` for one channel, ``step_all(inputs)`` for all, outputs :class:`FilterOutput` with
     ``band = NO_BAND`` and the estimated first-harmonic ``amplitude`` [N m, full scale, at the
     current speed] and ``phase`` [rad] (``C_D = amplitude sin(h theta + phase)``; with two rotors

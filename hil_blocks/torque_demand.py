@@ -25,7 +25,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 
 class TorqueRampConfig(StrictModel):

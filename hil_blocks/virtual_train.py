@@ -22,7 +22,7 @@ axle, frontal area A_f = 10 m^2): A = 799 N, B = 22.0 N s/m, C = 0.81 N s^2/m^2 
 69 m/s: 0.14 m/s^2). Davis fitted speeds below about 120 km/h; above it is an extrapolation.
 The factor ``min(1, v / v_stop)`` (``v_stop`` 0.01 m/s) lets the resistance vanish at
 standstill instead of pushing the train backwards. ``grade`` is the line's
-(:mod:`hil_blocks.rail_adhesion`, > 0 uphill).
+(:mod:`rollerrig.hil_blocks.rail_adhesion`, > 0 uphill).
 
 The linear system is discretised exactly at construction (zero-order hold on ``T``, matrix
 exponential of the augmented matrix): stable for any ``dt`` although the wheelset-bogie modes
@@ -54,7 +54,7 @@ update: the state reacts to ``T`` one tick later.
 
 Example::
 
-    >>> from rig_model.base.vehicle import load_vehicle
+    >>> from rollerrig.rig_model.base.vehicle import load_vehicle
     >>> train = VirtualTrain(VirtualTrainConfig(), load_vehicle("vehicles/manchester_wagon.toml"), 1e-3)
     >>> out = train.step(TrainInput(tangential_forces_full=(0.0, 0.0, 0.0, 0.0)))
     >>> round(out.velocity, 2), round(sum(out.axle_loads) / 9.81)
@@ -72,8 +72,8 @@ import numpy as np
 from pydantic import Field
 from scipy.linalg import expm
 
-from rig_model.base.config import StrictModel
-from rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
 _CARBODY, _BOGIE1, _BOGIE2 = 0, 1, 2
 _WHEELSETS = (3, 4, 5, 6)

@@ -23,12 +23,12 @@ stable at any speed and reduces to explicit Euler for slow dynamics.
 Discrete-block order: ``step`` returns ``w_ws`` and ``T_sim`` of the current state (and the
 acceleration ``dw/dt`` the inputs produce now), then updates ``w`` -- the reference speed
 reacts to ``C_hat`` one tick later. The friction levels come from the virtual rail
-(:meth:`WheelsetBlock.set_adhesion`, every tick from :mod:`hil_blocks.rail_adhesion`).
+(:meth:`WheelsetBlock.set_adhesion`, every tick from :mod:`rollerrig.hil_blocks.rail_adhesion`).
 
 Example::
 
-    >>> from rig_model.base.vehicle import load_vehicle
-    >>> from hil_blocks.adhesion import AdhesionConfig
+    >>> from rollerrig.rig_model.base.vehicle import load_vehicle
+    >>> from rollerrig.hil_blocks.adhesion import AdhesionConfig
     >>> vehicle = load_vehicle("vehicles/manchester_wagon.toml")
     >>> ws = WheelsetBlock(WheelsetBlockConfig(), AdhesionConfig(), vehicle, 1e-3)
     >>> out = ws.step(WheelsetInput(motor_torque_full=0.0, velocity=69.0, axle_load_full=110e3))
@@ -43,9 +43,9 @@ from typing import Annotated
 
 from pydantic import Field
 
-from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
-from rig_model.base.config import StrictModel
-from rig_model.base.vehicle import VehicleConfig
+from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.vehicle import VehicleConfig
 
 
 class WheelsetBlockConfig(StrictModel):
@@ -102,7 +102,7 @@ class WheelsetBlock:
 
     def set_adhesion(self, mu_static: float, mu_dynamic: float) -> None:
         """Friction levels of the rail under the wheelset from now on (the virtual rail's
-        :class:`hil_blocks.rail_adhesion.RailAdhesion` gives them every tick)."""
+        :class:`rollerrig.hil_blocks.rail_adhesion.RailAdhesion` gives them every tick)."""
         self.law.set_levels(mu_static, mu_dynamic)
 
     def step(self, u: WheelsetInput) -> WheelsetOutput:
@@ -116,7 +116,7 @@ class WheelsetBlock:
         """:meth:`step` on plain floats: the fields of :class:`WheelsetOutput` in order,
         ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``."""
         omega, r, inertia, dt = self._omega, self.radius, self.inertia, self.dt
-        # eq. (16) as hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
+        # eq. (16) as rollerrig.hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
         rolling = r * omega
         speed = abs(velocity)
         ref = max(abs(rolling), speed)

@@ -42,7 +42,7 @@ acceleration ``a_w = r dw_hat/dt`` (first-order filtered derivative, time consta
 The refill waits until the released wheel turns at about the reference speed again and no
 longer runs away.
 
-**States** (:mod:`hil_blocks.brake`: apply 0, hold 1, dump 2, refill 3)::
+**States** (:mod:`rollerrig.hil_blocks.brake`: apply 0, hold 1, dump 2, refill 3)::
 
     apply  -> dump if the dump criterion, -> hold if the hold criterion
     hold   -> dump if the dump criterion and the wheel still decelerates (a_w < 0), or if it
@@ -77,8 +77,8 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
-from rig_model.base.config import StrictModel
+from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
+from rollerrig.rig_model.base.config import StrictModel
 
 
 class WspConfig(StrictModel):
@@ -91,7 +91,7 @@ class WspConfig(StrictModel):
     (0.5 km/h), deceleration criterion ``decel_dump`` 4 m/s^2 of peripheral wheel deceleration
     (about 3.5 times the full-service deceleration: only a wheel that runs away),
     ``reference_deceleration`` a_ref 1.2 m/s^2 (the full-service deceleration,
-    :mod:`hil_blocks.brake`), ``tau_a`` 20 ms, ``refill_time`` 2 s, ``release_time_max`` 10 s,
+    :mod:`rollerrig.hil_blocks.brake`), ``tau_a`` 20 ms, ``refill_time`` 2 s, ``release_time_max`` 10 s,
     inactive below ``speed_min`` 0.8 m/s. The reference axle's probe (module docstring):
     ``reference_axle`` 3 (the trailing wheelset, 0 leads; ``None``: no probe),
     ``probe_interval`` 8 s, ``probe_time_min`` 0.3 s (the cylinder's dead time and dump),

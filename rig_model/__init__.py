@@ -1,4 +1,4 @@
 """rollerrig hardware part: the scaled MDM roller rig (config, profiles, contact, Exudyn model).
 
-Importing this package does not import Exudyn; only ``rig_model.exudyn_rig.model`` does.
+Importing this package does not import Exudyn; only ``rollerrig.rig_model.exudyn_rig.model`` does.
 """

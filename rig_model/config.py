@@ -1,8 +1,8 @@
 """Options of the rig models (hardware layer): the Exudyn model, its solver and the disturbances.
 
 The vehicle (full scale) and the rig (scaled) are base-layer parameter models
-(:mod:`rig_model.base.vehicle`, :mod:`rig_model.base.rig`), and the config machinery
-(:class:`StrictModel`, :class:`ConfigError`, TOML loading) is :mod:`rig_model.base.config`: import
+(:mod:`rollerrig.rig_model.base.vehicle`, :mod:`rollerrig.rig_model.base.rig`), and the config machinery
+(:class:`StrictModel`, :class:`ConfigError`, TOML loading) is :mod:`rollerrig.rig_model.base.config`: import
 them from there.
 """
 
@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from rig_model.base.config import (
+from rollerrig.rig_model.base.config import (
     NonNegativeFloat,
     PositiveFloat,
     StrictModel,
@@ -21,8 +21,8 @@ from rig_model.base.config import (
     resolve_data_path,
     validate_dict,
 )
-from rig_model.base.rig import RigConfig, load_rig
-from rig_model.base.vehicle import (
+from rollerrig.rig_model.base.rig import RigConfig, load_rig
+from rollerrig.rig_model.base.vehicle import (
     VehicleConfig,
     load_vehicle,
 )
@@ -98,9 +98,9 @@ class ModelConfig(StrictModel):
     simulated by the HIL wheelset block, not by the rig).
     ``nonlinear_suspension``: add the vehicle's lateral bogie-carbody bump stops (force table)
     as a nonlinear force element. ``contact_damping`` k_v [N s/m] of eq. (13); ``None`` uses
-    ``rig_model.contact.DEFAULT_CONTACT_DAMPING``. ``min_rolling_speed`` V_min [m/s, scaled]: the
+    ``rollerrig.rig_model.contact.DEFAULT_CONTACT_DAMPING``. ``min_rolling_speed`` V_min [m/s, scaled]: the
     floor of the rolling speed in the creepages (low-speed creep regularisation); ``None`` uses
-    ``rig_model.contact.DEFAULT_MIN_ROLLING_SPEED`` (4 m/s, argued there).
+    ``rollerrig.rig_model.contact.DEFAULT_MIN_ROLLING_SPEED`` (4 m/s, argued there).
     """
 
     weight_offset_factor: Annotated[float, Field(gt=-1.0, le=10.0)] | None = None
@@ -124,7 +124,7 @@ class SolverConfig(StrictModel):
     or a wheel unloads for an instant), Exudyn retries the step with a smaller one, down to
     ``minimum_step``; ``False`` turns such a failure into an error at once.
     ``max_lateral_displacement`` [m] and ``max_speed`` [rad/s] bound the state: crossing them
-    stops the run with :class:`rig_model.exudyn_rig.model.RigSimulationError` (divergence guard).
+    stops the run with :class:`rollerrig.rig_model.exudyn_rig.model.RigSimulationError` (divergence guard).
     """
 
     kind: Literal["implicit", "explicit", "variable"] = "implicit"
@@ -171,7 +171,7 @@ class OutOfRoundConfig(StrictModel):
     Clark 1979; Nielsen & Igeland, J. Sound Vib. 187 (1995) 825-839). The eccentricity is the
     first-order radius of a circle whose centre is ``eccentricity`` [m] off the axis (a polygon
     of order 1); all lengths are scaled rig lengths. The deviation acts in the contact
-    (:mod:`rig_model.out_of_round`): it adds to the normal approach and to the rolling radius.
+    (:mod:`rollerrig.rig_model.out_of_round`): it adds to the normal approach and to the rolling radius.
     All zero (default): the rotor is round.
     """
 
@@ -241,8 +241,8 @@ class ContactFactors(StrictModel):
 class ParameterFactorsConfig(StrictModel):
     """Explicit multiplicative factors of the 3D rig's parameters, one by one (a sensitivity
     analysis sets them, :mod:`rollerrig.sensitivity`): per body (the names of
-    :data:`rig_model.exudyn_rig.parameters.BODY_NAMES`), per suspension element
-    (:data:`~rig_model.exudyn_rig.parameters.ELEMENT_NAMES`) and for the contact. They multiply
+    :data:`rollerrig.rig_model.exudyn_rig.parameters.BODY_NAMES`), per suspension element
+    (:data:`~rollerrig.rig_model.exudyn_rig.parameters.ELEMENT_NAMES`) and for the contact. They multiply
     the factors drawn from the seed (all 1: the drawn rig)."""
 
     half_carbody: BodyFactors = BodyFactors()
@@ -275,7 +275,7 @@ class UncertaintyConfig(StrictModel):
 
 
 class SensorNoiseConfig(StrictModel):
-    """Measurement noise on the rig sensors (:class:`rig_model.sensors.SensorNoise`, the one
+    """Measurement noise on the rig sensors (:class:`rollerrig.rig_model.sensors.SensorNoise`, the one
     noise generator of both rigs): seeded band-limited white noise on the roller speed ``w_rm``
     [rad/s] and the support force ``T_mis`` [N, scaled], one independent generator per
     wheelset (seeds ``seed + i``), one sample per HIL sample time. Off unless ``enabled``.
@@ -298,7 +298,7 @@ class SensorNoiseConfig(StrictModel):
 
 
 class DriveConfig(StrictModel):
-    """One motor with its servo drive (:class:`rig_model.devices.Drive`), scaled rig, SI.
+    """One motor with its servo drive (:class:`rollerrig.rig_model.devices.Drive`), scaled rig, SI.
 
     ``bandwidth_hz``: closed-loop bandwidth of the current (torque) loop, a first-order lag
     ``1 / (1 + s / (2 pi f_bw))`` (None: instantaneous). Default 1 kHz: the low end of the
@@ -334,7 +334,7 @@ class RollerDriveConfig(DriveConfig):
 
 
 class EncoderConfig(StrictModel):
-    """A roller encoder (:class:`rig_model.sensors.devices.Encoder`): ``counts_per_rev`` N (the
+    """A roller encoder (:class:`rollerrig.rig_model.sensors.devices.Encoder`): ``counts_per_rev`` N (the
     angle is quantised to ``2 pi / N``; the speed is the difference of two counts over one HIL
     period). Default 2^24: a sin/cos encoder with interpolation, the resolution the default
     speed noise of :class:`SensorNoiseConfig` was argued from. None: an exact encoder (the true
@@ -344,7 +344,7 @@ class EncoderConfig(StrictModel):
 
 
 class ForceSensorConfig(StrictModel):
-    """The support load cell and its amplifier (:class:`rig_model.sensors.devices.ForceSensor`):
+    """The support load cell and its amplifier (:class:`rollerrig.rig_model.sensors.devices.ForceSensor`):
     ``bandwidth_hz`` of a first-order low-pass (None: infinite) and ``resolution_scaled`` [N] the
     quantisation step (None: none). Defaults 1 kHz (strain-gauge amplifiers: 1-3 kHz) and
     3e-3 N (16 bits over +-100 N, the tangential range of the scaled support), design values."""
@@ -401,8 +401,9 @@ class DisturbanceConfig(StrictModel):
 
 
 class RigModelConfig(StrictModel):
-    """Everything :class:`rig_model.exudyn_rig.model.RigModel` needs: vehicle (full scale), rig (scaled),
-    model options, solver, disturbances, devices and the initial wheel speed [rad/s] (paper: 150)."""
+    """Everything :class:`rollerrig.rig_model.exudyn_rig.model.RigModel` needs: vehicle (full scale), rig
+    (scaled), model options, solver, disturbances, devices and the initial wheel speed [rad/s] (paper:
+    150)."""
 
     vehicle: VehicleConfig
     rig: RigConfig

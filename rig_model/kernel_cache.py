@@ -2,8 +2,8 @@
 
 Numba caches each ``@njit(cache=True)`` function under a stamp of *its own* source file only: a
 kernel that calls compiled functions of another module (``rig_kernel.rig_evaluate`` calls
-``rig_model.contact.kernels.pairs.rig_pairs``) keeps the machine code of the old callee when only the callee's
-module changes (numba documentation, "Cache invalidation"), which after an update would run
+``rollerrig.rig_model.contact.kernels.pairs.rig_pairs``) keeps the machine code of the old callee when only
+the callee's module changes (numba documentation, "Cache invalidation"), which after an update would run
 stale physics without a word. :func:`flush_stale` fingerprints the sources a module's kernels
 depend on and flushes the module's cache entries when the fingerprint differs from the one of
 the last flush, so they compile again on first use.

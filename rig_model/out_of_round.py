@@ -1,12 +1,12 @@
 """Out-of-round wheels and rollers: the radius deviation of a rotor's surface, locked to its angle.
 
-One rotor's deviation (:class:`rig_model.config.OutOfRoundConfig`) is packed once into
+One rotor's deviation (:class:`rollerrig.rig_model.config.OutOfRoundConfig`) is packed once into
 :data:`N_GEOMETRY` floats (:func:`geometry`); :func:`radius_deviation` gives the deviation
 ``dr(psi)`` [m, scaled] of the surface at the angle ``psi`` [rad] of the rotor frame (0 = +x,
 pi/2 = +z) and its derivative in ``psi``: a polygon, an eccentricity and a haversine
 flat (formulae and sources: the config's docstring and ``docs/disturbances.md``). Plain math, so
-that the same function runs interpreted in the 2D rig (:mod:`rig_model.virtual_rig`) and compiled
-in the 3D contact (:mod:`rig_model.contact.kernels.out_of_round`).
+that the same function runs interpreted in the 2D rig (:mod:`rollerrig.rig_model.virtual_rig`) and compiled
+in the 3D contact (:mod:`rollerrig.rig_model.contact.kernels.out_of_round`).
 
 Where the deviation acts: in the contact, never as an added load. With ``dr_w`` of the wheel and
 ``dr_r`` of the roller at the contact point, the normal approach grows by ``dr_w + dr_r`` (the
@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from rig_model.config import OutOfRoundConfig, OutOfRoundSetConfig
+from rollerrig.rig_model.config import OutOfRoundConfig, OutOfRoundSetConfig
 
 __all__ = [
     "N_GEOMETRY",
@@ -62,7 +62,7 @@ def pack_rotors(
     config: OutOfRoundSetConfig, wheel_radius_scaled: float, roller_radius_scaled: float
 ) -> list[tuple[float, ...]]:
     """The packed front and rear wheelset, then front and rear roller of the MDM rig (the rows
-    of :class:`rig_model.contact.RigContact`'s ``out_of_round``); empty when all are round."""
+    of :class:`rollerrig.rig_model.contact.RigContact`'s ``out_of_round``); empty when all are round."""
     if not config.active:
         return []
     return [geometry(w, wheel_radius_scaled) for w in config.wheelset] + [

@@ -9,7 +9,7 @@ Analytic profiles: :class:`Cylinder`, :class:`Cone`, :class:`CircularCrown`. Tab
 (:class:`TabulatedProfile`) are C2 cubic splines (interpolating, or smoothing when asked) through
 points read from SIMPACK ``.prw``/``.prr`` files or plain two-column ``y z`` files. Wrappers
 :class:`Mirrored` (``w(-y)``, the opposite wheel of a wheelset) and :class:`Shifted` (lateral
-offset). :func:`build_profile` turns a :class:`rig_model.config.ProfileConfig` section into a
+offset). :func:`build_profile` turns a :class:`rollerrig.rig_model.config.ProfileConfig` section into a
 profile of the scaled rig (lengths divided by ``phi_L``, DESIGN.md).
 
 Profile-file conventions (SIMPACK / CONTACT, ``data/profiles/README.md``): ``y`` lateral, ``z``
@@ -22,7 +22,7 @@ wheelset centre; use :class:`Mirrored` for a wheel whose ``y`` axis points to th
 Every profile evaluates all three derivatives in one pass with :meth:`Profile.eval`
 (vectorised over numpy arrays; a few hundred points cost a few tens of microseconds).
 :meth:`Profile.kernel_data` exposes the same function as plain arrays (:class:`KernelData`) for
-the compiled contact kernels of :mod:`rig_model.contact.kernels`: exact for the classes here; a
+the compiled contact kernels of :mod:`rollerrig.rig_model.contact.kernels`: exact for the classes here; a
 user subclass that only defines :meth:`Profile.eval` is tabulated into a cubic Hermite spline
 through ``w`` and ``w'`` every :data:`USER_PROFILE_STEP` (interpolation error of order
 ``h^4 w``).
@@ -40,8 +40,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_splrep
 
-from rig_model.base.config import ConfigError, resolve_data_path
-from rig_model.base.vehicle import ProfileConfig
+from rollerrig.rig_model.base.config import ConfigError, resolve_data_path
+from rollerrig.rig_model.base.vehicle import ProfileConfig
 
 Body = Literal["wheel", "roller"]
 
@@ -638,7 +638,7 @@ def build_profile(
     """The profile of ``cfg`` for the scaled rig.
 
     ``scale_factor`` is ``phi_L`` (full/scaled, 5 for the 1:5 rig, as in
-    :class:`rig_model.base.scaling.Scaling`): every full-scale length of ``cfg`` (``y_range``,
+    :class:`rollerrig.rig_model.base.scaling.Scaling`): every full-scale length of ``cfg`` (``y_range``,
     ``crown_radius``, ``smoothing``, the file's points) is divided by it.
     ``nominal_radius_scaled`` [m] is the body's rolling radius on the scaled rig. Analytic kinds
     use ``y_range`` (full scale) as their domain, default +-``DEFAULT_HALF_WIDTH_FULL``.

@@ -29,12 +29,12 @@ follow. The combination ``J_w w - (r/R) J_R w_R`` is advanced exactly by ``dt (C
 so in pure rolling ``J_B dw/dt = C - (r/R) u`` (``J_B = J_w + J_R (r/R)^2``). L-stable for any
 ``dt``.
 
-Measurements (what the real rig measures, :class:`rig_model.sensors.RigMeasurements`): ``w_rm``
+Measurements (what the real rig measures, :class:`rollerrig.rig_model.sensors.RigMeasurements`): ``w_rm``
 = roller angular speed ``w_R`` [rad/s], the roller angle ``theta_R`` (encoder; forward Euler
 of ``w_R`` over each sample) and ``T_mis`` [N, **scaled**] = x component of the force the
 support exerts on the roller, which for a roller without imbalance equals the contact force
-``T`` on the wheel (the convention of :mod:`rig_model.sensors`): positive in traction,
-``J_w dw/dt = C - T_mis r``; then the measurement noise of :class:`rig_model.sensors.Sensors`.
+``T`` on the wheel (the convention of :mod:`rollerrig.rig_model.sensors`): positive in traction,
+``J_w dw/dt = C - T_mis r``; then the measurement noise of :class:`rollerrig.rig_model.sensors.Sensors`.
 
 Imbalance (2D stand-in, paper 3.1.3): a rig has no bodies, so the rotating force of the MDM
 rig's unbalanced wheelset and roller is added to ``T_mis`` as
@@ -43,7 +43,7 @@ own angle (``theta_w`` the wheel's, ``theta_R`` the roller's; with equal radii a
 ``theta_w = -theta_R`` and the sum is ``U w^2 sin(theta_w + phase)``), the phasors ``(P_w, P_R)``
 from :func:`synthetic_imbalance`; its full-scale torque is ``phi_T r`` times that force.
 
-Out-of-round wheel and roller (:mod:`rig_model.out_of_round`, ``docs/disturbances.md``): the
+Out-of-round wheel and roller (:mod:`rollerrig.rig_model.out_of_round`, ``docs/disturbances.md``): the
 radius deviations ``dr_w(psi_w)`` and ``dr_R(psi_R)`` at the contact (``psi_w = theta_w - pi/2``
 the wheel's bottom, ``psi_R = theta_R + pi/2`` the roller's top) act in the contact as in 3D:
 
@@ -55,7 +55,7 @@ the wheel's bottom, ``psi_R = theta_R + pi/2`` the roller's top) act in the cont
   axleboxes' ``k_p``, ``c_p``, scaled): ``m z'' = N - N_0 - k_p z - c_p z'`` with the Hertz
   force of eq. (13) of both wheels ``N = 2 (K delta^1.5 + c delta')``, ``>= 0`` (a flat can
   lift the wheel). ``K = (N_0/2) / delta_0^1.5`` with ``delta_0`` the Hertz approach of one
-  wheel at its static load (``rig_model.contact.hertz.penetration_from_force``, curvature sums
+  wheel at its static load (``rollerrig.rig_model.contact.hertz.penetration_from_force``, curvature sums
   ``A = (1/r + 1/R)/2``, ``B = 1/(2 R_crown)``); the contact resonance ``sqrt(1.5 N_0 /
   (delta_0 m))`` is near 480 Hz, so the vertical motion takes symplectic-Euler sub-steps of at
   most ``0.1 / omega`` within a sample, the rotor angles advancing with the speeds of the
@@ -70,17 +70,17 @@ state; the torques of :meth:`VirtualRigSet.apply` are held over the next sample.
 
 Parameters (scaled rig, be explicit): wheel radius ``r`` = vehicle wheel radius / phi_L,
 wheelset spin inertia = vehicle ``Iyy / phi_T`` (unless given), roller radius and spin inertia
-from :class:`rig_model.config.RigConfig`, normal load per wheelset = full-scale static axle
+from :class:`rollerrig.rig_model.config.RigConfig`, normal load per wheelset = full-scale static axle
 load / phi_F (the rig's mass-weight offset restores the inertial scaling phi_L^4), creep
-coefficient a design value: ``rig_model.contact.hertz`` + ``rig_model.contact.kalker`` for 87 N per
-wheel, wheel
+coefficient a design value: ``rollerrig.rig_model.contact.hertz`` + ``rollerrig.rig_model.contact.kalker``
+for 87 N per wheel, wheel
 and roller radii 0.092 m, wheel laterally flat, roller crown 0.06 m (UIC60 head radius 0.3 m / 5),
 E = 210 GPa, nu = 0.28 give a = 0.28 mm, b = 0.34 mm and f11 = 3.2e4 N per wheel, so
 6.4e4 N per wheelset.
 
 Example::
 
-    >>> from rig_model.config import SensorNoiseConfig, load_rig, load_vehicle
+    >>> from rollerrig.rig_model.config import SensorNoiseConfig, load_rig, load_vehicle
     >>> rigs = VirtualRigSet(VirtualRollerRigConfig(), load_vehicle("vehicles/manchester_wagon.toml"),
     ...                      load_rig("rigs/mdm_1to5.toml"), dt=1e-3, count=2)
     >>> m = rigs.measure()
@@ -97,13 +97,13 @@ from typing import Annotated
 
 from pydantic import Field
 
-from rig_model.base.config import StrictModel
-from rig_model.base.rig import RigConfig
-from rig_model.base.vehicle import VehicleConfig
-from rig_model.config import DevicesConfig, DisturbanceConfig, ImbalanceConfig, SensorNoiseConfig
-from rig_model.devices import RigDrives
-from rig_model.out_of_round import radius_deviation, roller_contact_angle, wheel_contact_angle
-from rig_model.sensors import RigMeasurements, Sensors
+from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.rig import RigConfig
+from rollerrig.rig_model.base.vehicle import VehicleConfig
+from rollerrig.rig_model.config import DevicesConfig, DisturbanceConfig, ImbalanceConfig, SensorNoiseConfig
+from rollerrig.rig_model.devices import RigDrives
+from rollerrig.rig_model.out_of_round import radius_deviation, roller_contact_angle, wheel_contact_angle
+from rollerrig.rig_model.sensors import RigMeasurements, Sensors
 
 
 class VirtualRollerRigConfig(StrictModel):
@@ -117,7 +117,7 @@ class VirtualRollerRigConfig(StrictModel):
     normalised creep ``f s / (v mu N)`` (dimensionless). Used by out-of-round rotors only (the
     normal contact, module docstring): ``roller_crown_radius_scaled`` [m], the lateral radius of
     the roller band in the Hertz contact (the design value above), and
-    ``contact_damping_scaled`` [N s/m] per wheel (``rig_model.contact.DEFAULT_CONTACT_DAMPING``,
+    ``contact_damping_scaled`` [N s/m] per wheel (``rollerrig.rig_model.contact.DEFAULT_CONTACT_DAMPING``,
     as the 3D contact).
     """
 
@@ -148,7 +148,7 @@ def synthetic_imbalance(d: DisturbanceConfig, wheelset: int = 0) -> tuple[comple
     sin(theta + phase)``). The static part ``U = U_x + i U_z`` of a rotor needs the centripetal
     force ``-w^2 U_x(theta)``:
     for the roller (turning by ``-theta``) it is in the support reaction directly
-    (``-w^2 (U_x cos theta - U_z sin theta)``, :mod:`rig_model.sensors`); for the wheelset
+    (``-w^2 (U_x cos theta - U_z sin theta)``, :mod:`rollerrig.rig_model.sensors`); for the wheelset
     (``-w^2 (U_x cos theta + U_z sin theta)``) it is assumed to pass through the contact in
     full. Writing each as ``w^2 Im(P e^{i theta})``: ``P_w = -U_z - i U_x``,
     ``P_R = U_z - i U_x`` (the roller's with ``theta = -theta_R``). Couple parts (opposite
@@ -194,7 +194,7 @@ class VirtualRollerRig:
         self._tol = config.newton_tolerance
         self._v_min = config.min_rolling_speed
         self._k = self.wheel_radius**2 / self.wheel_inertia + self.roller_radius**2 / self.roller_inertia
-        #: the packed wheel and roller (``rig_model.out_of_round.geometry``); None: both round
+        #: the packed wheel and roller (``rollerrig.rig_model.out_of_round.geometry``); None: both round
         self.out_of_round = out_of_round
         if out_of_round is not None:
             self._normal_contact(vehicle, rig)
@@ -202,7 +202,7 @@ class VirtualRollerRig:
 
     def _normal_contact(self, vehicle: VehicleConfig, rig: RigConfig) -> None:
         """The vertical wheelset and Hertz contact of out-of-round rotors (module docstring)."""
-        from rig_model.contact.hertz import effective_modulus, penetration_from_force
+        from rollerrig.rig_model.contact.hertz import effective_modulus, penetration_from_force
 
         s, cfg = rig.scaling, self.config
         e_star = effective_modulus(rig.material.youngs_modulus, rig.material.poisson_ratio)

@@ -21,7 +21,7 @@ with the train slower than ``hil.standstill_speed``), ``x`` the carbody position
 * ``wheel_lock_time`` [s]: time during which any wheel rolls slower than 5 % of the train
   speed (``r w_ws,i < 0.05 v``) while ``v > 1 m/s``;
 * ``max_relative_sliding`` [-]: largest ``|delta_i|`` while ``v > 1 m/s`` (below, the WSP is
-  inactive and the last metre may be locked, :mod:`hil_blocks.wsp`);
+  inactive and the last metre may be locked, :mod:`rollerrig.hil_blocks.wsp`);
 * ``wsp_activations``: entries of any wheelset's WSP from apply into hold or dump;
 * ``adhesion_recovery`` [-]: mean available adhesion of the trailing wheelset (4) over that of
   the leading one (1), each averaged over the ticks it spends inside the degraded zone (the
@@ -46,8 +46,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.ndimage import uniform_filter1d
 
-from hil_blocks.rail_adhesion import RailAdhesion
-from hil_blocks.virtual_train import total_mass
+from rollerrig.hil_blocks.rail_adhesion import RailAdhesion
+from rollerrig.hil_blocks.virtual_train import total_mass
 from rollerrig.scenario import Scenario
 
 LOCK_FRACTION = 0.05  # a wheel rolling slower than 5 % of the train speed is locked

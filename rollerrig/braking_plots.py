@@ -4,7 +4,7 @@ Train speed ``x'`` and the wheels' peripheral speeds ``r w_ws,i`` against time (
 the right-hand axis, the unit a railway engineer reads); relative
 sliding ``delta_i``; brake-cylinder pressure and torque ``C_brake,i`` (full scale) with the WSP
 states; the adhesion ``mu_available,i`` each wheelset found along the line, against its own
-position ``x_c + e_i`` (:mod:`hil_blocks.rail_adhesion`).
+position ``x_c + e_i`` (:mod:`rollerrig.hil_blocks.rail_adhesion`).
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from hil_blocks.rail_adhesion import wheelset_offsets
-from rig_model.base.vehicle import N_WHEELSETS
+from rollerrig.hil_blocks.rail_adhesion import wheelset_offsets
 from rollerrig.metrics import KMH_PER_MS
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import Scenario
 
 MAX_POINTS = 20_000  # per line: long runs are thinned for the figure (every n-th tick)

@@ -45,9 +45,9 @@ from distributed import Client, Future, LocalCluster, as_completed, get_worker
 from distributed.client import FutureCancelledError
 from tqdm import tqdm
 
-from rig_model.base.config import ConfigError
 from rollerrig.campaign_store import METRICS_FILE, CampaignStore
 from rollerrig.results import run_and_write, write_config
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario
 from rollerrig.simulation import HilSimulation
 from rollerrig.sweep import PlannedRun, Sweep

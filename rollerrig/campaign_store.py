@@ -41,9 +41,9 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
-from rig_model.base.config import ConfigError, read_toml
 from rollerrig.metrics import acceptance_verdict
 from rollerrig.results import flatten
+from rollerrig.rig_model.base.config import ConfigError, read_toml
 from rollerrig.scenario import ScenarioConfig, load_scenario
 from rollerrig.sweep import PlannedRun, Sweep
 

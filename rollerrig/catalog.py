@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from rig_model.base.config import DATA_DIR, ConfigError
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 
 #: The shipped campaign files (``rollerrig sweep``).

@@ -24,7 +24,7 @@ loads a scenario, vehicle or rig file (and the files it names) without running a
 folder, :mod:`rollerrig.catalog`); ``init`` writes a working folder of editable copies
 (:mod:`rollerrig.workdir`); ``report`` writes one self-contained HTML page of result folders
 (:mod:`rollerrig.report`); ``dashboard`` starts the viser web dashboard
-(:func:`dashboard.app.main`, ``docs/dashboard.md``); ``sweep`` runs a test campaign on Dask
+(:func:`rollerrig.dashboard.app.main`, ``docs/dashboard.md``); ``sweep`` runs a test campaign on Dask
 (:mod:`rollerrig.campaign`, ``docs/campaigns.md``): a sweep file or a name in ``data/sweeps/``,
 results into DIR (default ``results/<sweep name>``), runs already finished there are skipped;
 ``--dry-run`` lists the runs without running them; ``fmu export`` writes the scenario's HIL
@@ -46,10 +46,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rig_model.base.config import ConfigError, load_toml, read_toml
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
 from rollerrig import __version__
+from rollerrig.rig_model.base.config import ConfigError, load_toml, read_toml
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
 
 if TYPE_CHECKING:
     from rollerrig.sweep import Sweep
@@ -137,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
         "dashboard",
         add_help=False,
         help="start the web dashboard (rollerrig dashboard --help for its options)",
-    )  # its arguments are parsed by dashboard.app.main
+    )  # its arguments are parsed by rollerrig.dashboard.app.main
     return p
 
 
@@ -369,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``rollerrig`` console script; returns the exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["dashboard"]:
-        from dashboard.app import main as dashboard_main
+        from rollerrig.dashboard.app import main as dashboard_main
 
         return dashboard_main(argv[1:])
     args = _parser().parse_args(argv)

@@ -1,8 +1,8 @@
-"""An FMU as a block of the HIL diagram (``kind = "fmu"``, :mod:`hil_blocks.fmu_config`): FMI 2.0
+"""An FMU as a block of the HIL diagram (``kind = "fmu"``, :mod:`rollerrig.hil_blocks.fmu_config`): FMI 2.0
 co-simulation through fmpy, one ``doStep`` per HIL tick.
 
 Each HIL tick at ``t_k = k dt`` the block, in the diagram's order (outputs from the current
-state and inputs first, then the update, :mod:`hil_blocks.block`)::
+state and inputs first, then the update, :mod:`rollerrig.hil_blocks.block`)::
 
     setReal(inputs at t_k)      the block's input ports (those the FMU has)
     getReal(outputs)            the outputs at the communication point t_k
@@ -37,7 +37,7 @@ float). One anti-skid, one controller and one WSP FMU instance per wheelset. A W
 that is not one of the four states is a :class:`FmuBlockError` at the tick it appears.
 
 Checks when the block is built, each one :class:`FmuBlockError` (a
-:class:`rig_model.base.config.ConfigError`: nothing runs) naming the FMU and the variable: not
+:class:`rollerrig.rig_model.base.config.ConfigError`: nothing runs) naming the FMU and the variable: not
 an FMU (not a zip with a ``modelDescription.xml``, or not FMI 2.0 co-simulation), a mapped
 port that is not one of the block's, a missing variable, an input port on a variable that is
 not ``causality="input"``, an output port on one that is not ``"output"``, a declared unit that
@@ -56,11 +56,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
-from hil_blocks.fmu_config import FmuBlockConfig
-from rig_model.base.config import ConfigError
-from rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.fmu_ports import fmi_unit
+from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
+from rollerrig.hil_blocks.fmu_config import FmuBlockConfig
+from rollerrig.rig_model.base.config import ConfigError
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import Scenario
 
 
@@ -107,7 +107,7 @@ PORTS: dict[str, BlockPorts] = {
         ("valve",),
     ),
 }
-#: The valve states a WSP FMU may give (:mod:`hil_blocks.brake`).
+#: The valve states a WSP FMU may give (:mod:`rollerrig.hil_blocks.brake`).
 VALVE_STATES = (APPLY, HOLD, DUMP, REFILL)
 
 

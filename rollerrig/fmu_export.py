@@ -19,9 +19,9 @@ import tempfile
 from pathlib import Path
 from typing import Literal
 
-from rig_model.base.config import ConfigError
 from rollerrig import __version__
 from rollerrig.results import write_config
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario
 
 _CLASSES = {"hil": "HilSlave", "rig": "RigSlave"}

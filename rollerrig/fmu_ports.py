@@ -7,7 +7,7 @@ Two FMUs can be exported from a scenario (:mod:`rollerrig.fmu_export`):
   (torque demand, adhesion level of the virtual rail, filter switch); outputs every recorded
   signal (:data:`rollerrig.recorder.RECORD_UNITS`) but the demand, per wheelset ``name[i]``,
   ``i = 1..4``.
-* ``--part rig``: the hardware behind the rig ports (:class:`hil_blocks.diagram.RigPorts`).
+* ``--part rig``: the hardware behind the rig ports (:class:`rollerrig.hil_blocks.diagram.RigPorts`).
   Inputs :data:`RIG_INPUTS` (roller and bogie motor torques, scaled, per wheelset); outputs
   :data:`RIG_OUTPUTS` (what ``measure()`` gives, then ground truth).
 
@@ -25,9 +25,9 @@ from dataclasses import dataclass
 from typing import Literal
 from xml.etree.ElementTree import Element, SubElement
 
-from hil_blocks.diagram import TRAIN
-from rig_model.base.vehicle import N_WHEELSETS
+from rollerrig.hil_blocks.diagram import TRAIN
 from rollerrig.recorder import RECORD_UNITS
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 
 #: The project's unit strings -> FMI unit names.
 _FMI_UNIT_NAMES = {"N m": "N.m", "m/s^2": "m/s2", "-": "1", "N m/s": "N.m/s", "rad/s^2": "rad/s2"}

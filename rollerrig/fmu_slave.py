@@ -33,7 +33,6 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from rig_model.base.vehicle import N_WHEELSETS
 from rollerrig import __version__
 from rollerrig.fmu_ports import (
     HIL_INPUTS,
@@ -45,6 +44,7 @@ from rollerrig.fmu_ports import (
     hil_outputs,
     unit_definitions,
 )
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import Scenario, load_scenario
 
 #: The FMU's description of itself in ``resources/``: part, rollerrig version, step, scenario file.
@@ -57,7 +57,7 @@ _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
 class HeldTorqueDemand:
     """The torque-demand block of an exported ``--part hil`` FMU: the FMI input, held
-    [N m, full scale] (the diagram calls it like :class:`hil_blocks.torque_demand.TorqueRamp`)."""
+    [N m, full scale] (the diagram calls it like :class:`rollerrig.hil_blocks.torque_demand.TorqueRamp`)."""
 
     def __init__(self, value_full: float = 0.0) -> None:
         self.value_full = value_full

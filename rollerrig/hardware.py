@@ -1,8 +1,8 @@
 """The rig side of a scenario: which wheelsets run on which rig (paper Figs 1-2, section 3.1.5).
 
 ``backend = "3d"``: the front bogie (wheelsets 1-2) on the Exudyn MDM rig
-(:class:`rig_model.exudyn_rig.model.RigModel`), the rear bogie (3-4) on the 2D virtual second rig
-(:class:`rig_model.virtual_rig.VirtualRigSet`), joined by :class:`CombinedRig`. ``"2d"``: all
+(:class:`rollerrig.rig_model.exudyn_rig.model.RigModel`), the rear bogie (3-4) on the 2D virtual second rig
+(:class:`rollerrig.rig_model.virtual_rig.VirtualRigSet`), joined by :class:`CombinedRig`. ``"2d"``: all
 four on 2D virtual rigs, which then also carry the stand-in of the MDM rig's imbalance.
 Both rigs take the scenario's one measurement-noise config (``[disturbances.noise]``).
 """
@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
-from rig_model.base.vehicle import N_WHEELSETS
-from rig_model.out_of_round import pack_rotors
-from rig_model.sensors import RigMeasurements
-from rig_model.virtual_rig import VirtualRigSet, synthetic_imbalance
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
+from rollerrig.rig_model.out_of_round import pack_rotors
+from rollerrig.rig_model.sensors import RigMeasurements
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, synthetic_imbalance
 from rollerrig.scenario import Scenario, has_rig_imbalance
 
 
@@ -108,7 +108,7 @@ class CombinedRig:
 def out_of_round_rotors(scenario: Scenario) -> list[tuple[tuple[float, ...], tuple[float, ...]]] | None:
     """The packed (wheel, roller) of each 2D rig, standing in for the MDM wheelset and roller at
     its place in the bogie (as the imbalance), or None when all are round
-    (:func:`rig_model.out_of_round.pack_rotors`)."""
+    (:func:`rollerrig.rig_model.out_of_round.pack_rotors`)."""
     rows = pack_rotors(
         scenario.config.disturbances.out_of_round,
         scenario.vehicle.wheelset.nominal_wheel_radius / scenario.rig.scaling.length,
@@ -156,7 +156,7 @@ def build_hardware(scenario: Scenario) -> tuple[Hardware, object | None]:
             out_of_round=shapes[2:],
         )  # fmt: skip
         return CombinedRig(mdm, rear, 2), None
-    from rig_model.exudyn_rig.model import RigModel  # Exudyn only when the 3D backend is used
+    from rollerrig.rig_model.exudyn_rig.model import RigModel  # Exudyn only when the 3D backend is used
 
     model = RigModel(scenario.rig_model_config(), sample_time=dt)
     rear = VirtualRigSet(virtual, scenario.vehicle, scenario.rig, dt, N_WHEELSETS - 2, noise, first=2)

@@ -20,12 +20,12 @@ traction rod)), the contact force ``T`` linearised with the creep damping ``c = 
     J_w w'  = -r T                     T = c (r w - R W - x')
     J_R W'  = R T - u                  m x'' = T - k_x x - c_x x'
 
-``J_w``, ``m``, ``k_x``, ``c_x`` of the drawn rig (:func:`rig_model.exudyn_rig.parameters.rig_parameters`:
-mass factor on the wheelset's mass and inertia, stiffness and damping factors of its two
-primary elements), ``J_R`` the roller's, ``f11`` the 2D rig's design value
-(:class:`rig_model.virtual_rig.VirtualRollerRigConfig`, Hertz and Kalker for the nominal load),
-scaled as ``N^(2/3)`` with the drawn static load (``f11 ~ G a b``, ``a b ~ N^(2/3)``). The sensors
-give ``W`` and ``T_mis = T`` at the sample instants (rigid roller support). Discretised exactly
+``J_w``, ``m``, ``k_x``, ``c_x`` of the drawn rig
+(:func:`rollerrig.rig_model.exudyn_rig.parameters.rig_parameters`: mass factor on the wheelset's mass and
+inertia, stiffness and damping factors of its two primary elements), ``J_R`` the roller's, ``f11`` the 2D
+rig's design value (:class:`rollerrig.rig_model.virtual_rig.VirtualRollerRigConfig`, Hertz and Kalker for the
+nominal load), scaled as ``N^(2/3)`` with the drawn static load (``f11 ~ G a b``, ``a b ~ N^(2/3)``). The
+sensors give ``W`` and ``T_mis = T`` at the sample instants (rigid roller support). Discretised exactly
 with the zero-order hold of the drive at ``dt``: ``u`` of tick ``k`` acts from ``t_k`` on and is
 seen at ``t_k+1``.
 
@@ -38,7 +38,7 @@ HIL (discrete, the blocks' own transfer functions)::
 
 ``k_a = N r^2 mu'(delta) / V`` the slope of the virtual creep torque (``g = 1 + dt k_a / J`` when
 ``mu' > 0``, the block's linearly implicit step, else 1), ``g_C = 1 - J_B phi_T / J`` the
-controller's gain (:mod:`hil_blocks.controller`), ``k / eps`` the switching term's slope inside
+controller's gain (:mod:`rollerrig.hil_blocks.controller`), ``k / eps`` the switching term's slope inside
 its boundary layer (the largest gain it has: outside the layer the saturated term has a smaller
 describing-function gain, so the margins below are the worst case of the sliding term).
 ``J_hat``: the nominal ``J_w`` (paper) or the rig's true one (the robust estimate, once the
@@ -63,13 +63,13 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from hil_blocks.adhesion import AdhesionLaw
-from hil_blocks.controller import Controller
-from hil_blocks.estimator import differentiator_coefficients
-from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
-from rig_model.config import UncertaintyConfig
-from rig_model.exudyn_rig.parameters import RigParameters, rig_parameters
-from rig_model.virtual_rig import VirtualRollerRigConfig
+from rollerrig.hil_blocks.adhesion import AdhesionLaw
+from rollerrig.hil_blocks.controller import Controller
+from rollerrig.hil_blocks.estimator import differentiator_coefficients
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
+from rollerrig.rig_model.config import UncertaintyConfig
+from rollerrig.rig_model.exudyn_rig.parameters import RigParameters, rig_parameters
+from rollerrig.rig_model.virtual_rig import VirtualRollerRigConfig
 from rollerrig.scenario import Scenario, load_scenario
 from rollerrig.sweep import load_sweep
 

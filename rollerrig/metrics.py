@@ -41,8 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from hil_blocks.torque_demand import TorqueRampConfig
 from rollerrig.braking_metrics import braking_metrics
+from rollerrig.hil_blocks.torque_demand import TorqueRampConfig
 from rollerrig.scenario import Scenario, ScenarioConfig, has_rig_imbalance
 
 #: The figures of merit every metrics.json holds and ``rollerrig run`` prints (paper section 4).

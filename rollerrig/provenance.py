@@ -19,7 +19,7 @@
 
 ``uncertainty_factors`` are the multiplicative factors of the 3D rig model's parameters, the
 draw from the uncertainty seed and stds times the explicit ``disturbances.uncertainty.factors``
-(:func:`rig_model.exudyn_rig.parameters.parameter_factors`): per body (``mass``, ``inertia``),
+(:func:`rollerrig.rig_model.exudyn_rig.parameters.parameter_factors`): per body (``mass``, ``inertia``),
 per suspension element and direction (``stiffness``, ``damping``: ``.<element>.<x|y|z>``) and
 of the contact (``youngs_modulus``, ``damping``); the campaign table gets them as columns
 ``metrics.provenance.uncertainty_factors.<group>.<name>[.<direction>]``, so every run of a
@@ -46,10 +46,10 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-from rig_model.base.config import resolve_data_path
-from rig_model.exudyn_rig.parameters import parameter_factors
 from rollerrig import __version__
 from rollerrig.native_threads import native_thread_counts
+from rollerrig.rig_model.base.config import resolve_data_path
+from rollerrig.rig_model.exudyn_rig.parameters import parameter_factors
 from rollerrig.scenario import Scenario
 
 #: The libraries whose versions a result records (distribution names).

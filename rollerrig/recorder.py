@@ -1,6 +1,6 @@
 """The one recorder of a HIL run: one row of signals per tick, kept in flat blocks of rows.
 
-A row is the diagram's tick row (:data:`hil_blocks.diagram.PER_WHEELSET`, ...) followed by the
+A row is the diagram's tick row (:data:`rollerrig.hil_blocks.diagram.PER_WHEELSET`, ...) followed by the
 rig's ground truth (:data:`TRUTH`); :meth:`Recorder.arrays` turns the rows into named numpy
 arrays, ``(n,)`` for scalars and ``(n, 4)`` for per-wheelset signals (:data:`RECORD_UNITS`).
 
@@ -18,8 +18,8 @@ from collections import deque
 
 import numpy as np
 
-from hil_blocks.diagram import PER_WHEELSET, ROW_LENGTH, SIGNAL_UNITS, TRAIN
-from rig_model.base.vehicle import N_WHEELSETS
+from rollerrig.hil_blocks.diagram import PER_WHEELSET, ROW_LENGTH, SIGNAL_UNITS, TRAIN
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 
 #: Ground truth recorded per wheelset after the diagram's row (not measurable on the real rig):
 #: lateral displacement (NaN on 2D rigs), true wheel speed and the 2D stand-in imbalance as a

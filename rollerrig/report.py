@@ -23,11 +23,11 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from rig_model.base.config import ConfigError
 from rollerrig import __version__
 from rollerrig.metrics import METRIC_UNITS, check_acceptance, run_criteria
 from rollerrig.plots import plot_run
 from rollerrig.results import flatten, read_timeseries
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario, load_scenario
 
 #: The plots of a results folder, in page order, with their captions (paper figures).

@@ -31,12 +31,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rig_model.base.config import DATA_DIR, ConfigError, portable_reference, resolve_data_path
-from rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.metrics import SUMMARY_KEYS, compute_metrics
 from rollerrig.plots import plot_run
 from rollerrig.provenance import run_provenance
 from rollerrig.recorder import RECORD_SCALES, RECORD_UNITS
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, portable_reference, resolve_data_path
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import DERIVED_KEYS, Scenario
 
 if TYPE_CHECKING:

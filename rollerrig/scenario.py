@@ -1,9 +1,9 @@
 """Scenario files (``data/scenarios/*.toml``): one HIL experiment of the paper's section 4.
 
 A scenario names the vehicle and rig files, the HIL blocks (``[hil]``, a
-:class:`hil_blocks.diagram.HilConfig`), the rig model sections (``[model]``, ``[solver]``,
-``[disturbances]`` of :class:`rig_model.config.RigModelConfig`), the 2D virtual rig
-(``[virtual_rig]``, :class:`rig_model.virtual_rig.VirtualRollerRigConfig`), the rig backend,
+:class:`rollerrig.hil_blocks.diagram.HilConfig`), the rig model sections (``[model]``, ``[solver]``,
+``[disturbances]`` of :class:`rollerrig.rig_model.config.RigModelConfig`), the 2D virtual rig
+(``[virtual_rig]``, :class:`rollerrig.rig_model.virtual_rig.VirtualRollerRigConfig`), the rig backend,
 the duration, the metrics window, the outputs and the ``[acceptance]`` table checked by
 ``rollerrig check``::
 
@@ -33,7 +33,7 @@ folder says is what ran.
 
 Adhesion level: an override of ``hil.adhesion.mu_static`` without ``hil.adhesion.mu_dynamic``
 moves ``mu_dynamic`` with it, keeping the file's ratio
-(:meth:`hil_blocks.adhesion.AdhesionConfig.with_mu_static`, the rule of the dashboard's live mu);
+(:meth:`rollerrig.hil_blocks.adhesion.AdhesionConfig.with_mu_static`, the rule of the dashboard's live mu);
 setting both sets both. The ``description`` of a scenario loaded with overrides ends with them
 (``... [--set hil.adhesion.mu_static=0.03]``), so that config.toml and the report do not
 describe the file's values.
@@ -41,15 +41,15 @@ describe the file's values.
 Imbalance: with the 3D backend it is physical, ``[disturbances] wheelset_imbalance`` /
 ``roller_imbalance`` of the MDM rig (front bogie). The 2D backend has no bodies; its virtual
 rigs add a stand-in disturbance to ``T_mis``, derived from the same tables
-(:func:`rig_model.virtual_rig.synthetic_imbalance`). Measurement noise
+(:func:`rollerrig.rig_model.virtual_rig.synthetic_imbalance`). Measurement noise
 (``[disturbances.noise]``) is the rig's, on both backends. The rig's drives and sensors as
-devices (``[devices]``, :class:`rig_model.config.DevicesConfig`, ``docs/devices.md``) act on the
+devices (``[devices]``, :class:`rollerrig.rig_model.config.DevicesConfig`, ``docs/devices.md``) act on the
 MDM rig's wheelsets of either backend; ``kind = "ideal"`` is the rig without them.
 
 Overrides: :func:`load_scenario` takes ``key=value`` strings with dotted keys
 (``hil.adhesion.mu_static=0.04``, ``solver.kind="explicit"``, ``duration=2``); values are TOML
 (bare words fall back to strings) and are validated together with the file, so an unknown key
-or a value out of range gives one :class:`rig_model.config.ConfigError` naming the key.
+or a value out of range gives one :class:`rollerrig.rig_model.config.ConfigError` naming the key.
 """
 
 from __future__ import annotations
@@ -63,10 +63,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from hil_blocks.adhesion import AdhesionConfig
-from hil_blocks.diagram import HilConfig
-from hil_blocks.fmu_config import FmuBlockConfig
-from rig_model.base.config import (
+from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.hil_blocks.diagram import HilConfig
+from rollerrig.hil_blocks.fmu_config import FmuBlockConfig
+from rollerrig.rig_model.base.config import (
     DATA_DIR,
     ConfigError,
     StrictModel,
@@ -75,10 +75,16 @@ from rig_model.base.config import (
     resolve_reference,
     validate_dict,
 )
-from rig_model.base.rig import RigConfig, load_rig
-from rig_model.base.vehicle import VehicleConfig, load_vehicle
-from rig_model.config import DevicesConfig, DisturbanceConfig, ModelConfig, RigModelConfig, SolverConfig
-from rig_model.virtual_rig import VirtualRollerRigConfig
+from rollerrig.rig_model.base.rig import RigConfig, load_rig
+from rollerrig.rig_model.base.vehicle import VehicleConfig, load_vehicle
+from rollerrig.rig_model.config import (
+    DevicesConfig,
+    DisturbanceConfig,
+    ModelConfig,
+    RigModelConfig,
+    SolverConfig,
+)
+from rollerrig.rig_model.virtual_rig import VirtualRollerRigConfig
 
 SCENARIO_DIR = DATA_DIR / "scenarios"
 
@@ -383,8 +389,8 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     """Read, override and validate a scenario and load its vehicle and rig files.
 
     The vehicle and rig are found relative to the scenario file first, then in the shipped data
-    (:func:`rig_model.base.config.resolve_reference`); the loaded config names them portably
-    (a shipped name, else the absolute path: :func:`rig_model.base.config.portable_reference`),
+    (:func:`rollerrig.rig_model.base.config.resolve_reference`); the loaded config names them portably
+    (a shipped name, else the absolute path: :func:`rollerrig.rig_model.base.config.portable_reference`),
     so that it can be written anywhere and still refer to the same files.
 
     Raises :class:`ConfigError` with one message naming the file (and ``--set``), the dotted

@@ -55,7 +55,7 @@ from SALib.analyze import sobol as sobol_analyze
 from SALib.sample import morris as morris_sample
 from SALib.sample import sobol as sobol_sample
 
-from rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.config import StrictModel
 
 Range = tuple[float, float]
 #: Bootstrap resamples of the confidence intervals (SALib's default is 100; 1000 steadies the

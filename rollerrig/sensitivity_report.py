@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from rig_model.base.config import ConfigError, read_toml, validate_dict
 from rollerrig.campaign_store import read_table
+from rollerrig.rig_model.base.config import ConfigError, read_toml, validate_dict
 from rollerrig.sensitivity import MorrisConfig, SobolConfig, analyze
 from rollerrig.sweep import SweepConfig
 

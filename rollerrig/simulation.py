@@ -2,7 +2,7 @@
 
 :class:`HilSimulation` builds the hardware of the scenario (:mod:`rollerrig.hardware`: the
 Exudyn MDM rig as the front bogie and the 2D virtual rig as the rear one, or 2D rigs only) and
-the HIL diagram (:class:`hil_blocks.diagram.HilDiagram`, paper Fig. 2) and owns time. Its clock
+the HIL diagram (:class:`rollerrig.hil_blocks.diagram.HilDiagram`, paper Fig. 2) and owns time. Its clock
 is the tick counter ``k``: the sample times are ``t_k = k dt`` (``hil.dt``, default 1 ms).
 
 One loop for both backends: :meth:`HilSimulation.advance` asks the rig to integrate to
@@ -11,8 +11,8 @@ integration steps (Exudyn's preStep for the MDM rig, every sample for 2D rigs). 
 state time has reached ``t_k`` the hook ticks the diagram once (sensors of the state at
 ``t_k``, blocks, torques held by the rig until the next tick) and records the tick. Exudyn
 calls preStep with the END time of the step about to be taken while the state is still at its
-start (ENGINE_NOTES); :class:`rig_model.exudyn_rig.model.RigModel` hands the start time on. Fixed-step
-solvers need ``dt`` to be a multiple of the step (the scenario checks it), so ticks fall exactly
+start (ENGINE_NOTES); :class:`rollerrig.rig_model.exudyn_rig.model.RigModel` hands the start time on.
+Fixed-step solvers need ``dt`` to be a multiple of the step (the scenario checks it), so ticks fall exactly
 on step boundaries; with the variable-step solver (DOPRI5, maximum step ``solver.step <= dt``)
 a tick happens at the first step start at or after ``t_k`` (sampling jitter below one step) and
 a rejected, repeated step does not tick twice.
@@ -52,7 +52,7 @@ the paused allocations owe runs when the chunk ends (chunks of 0.05 s in :meth:`
 worth in the dashboard). Reference counting frees all but cyclic garbage meanwhile.
 
 Recorded signals (:data:`rollerrig.recorder.RECORD_UNITS`): the diagram's
-(:data:`hil_blocks.diagram.SIGNAL_UNITS`) plus the rig's truth ``gy_scaled``,
+(:data:`rollerrig.hil_blocks.diagram.SIGNAL_UNITS`) plus the rig's truth ``gy_scaled``,
 ``wheel_speed_rig`` and ``imbalance_torque_full`` and its devices' (``device_truth``): the
 delivered torques ``roller_torque_delivered_scaled`` and ``motor_torque_delivered_full``, the true
 and the measured roller speeds ``roller_speed_rig`` and ``roller_speed_measured``. Every tick is
@@ -73,13 +73,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hil_blocks.diagram import HilDiagram, TorqueDemandBlock
-from rig_model.base.config import ConfigError
 from rollerrig.fmu_block import fmu_blocks
 from rollerrig.hardware import build_hardware
+from rollerrig.hil_blocks.diagram import HilDiagram, TorqueDemandBlock
 from rollerrig.native_threads import pin_native_threads
 from rollerrig.pacing import Pacer
 from rollerrig.recorder import RECORD_UNITS, Recorder
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario
 
 __all__ = ["RECORD_UNITS", "HilSimulation"]

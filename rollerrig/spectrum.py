@@ -1,6 +1,6 @@
 """Power spectral density of recorded torques (paper 3.4, Figs 6 and 10): the one Welch estimate
 behind a run folder's ``spectrum.png`` (:func:`rollerrig.plots.plot_spectrum`), its redrawing in
-the report and the dashboard's live Spectrum view (``dashboard.spectrum``).
+the report and the dashboard's live Spectrum view (``rollerrig.dashboard.spectrum``).
 
 :func:`welch_psd`: Hann segments of ``segment_s`` seconds (at most the signal), half overlap,
 linear trend removed per segment (the anti-skid's slow torque ramps and the demand ramp do not

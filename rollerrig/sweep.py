@@ -70,10 +70,10 @@ import numpy as np
 from pydantic import Field, model_validator
 from scipy.stats import qmc
 
-from rig_model.base.config import DATA_DIR, ConfigError, StrictModel, read_toml, validate_dict
-from rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.provenance import decisive_config
 from rollerrig.results import toml_value
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, StrictModel, read_toml, validate_dict
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import Scenario, load_scenario, parse_override, resolve_scenario_path
 from rollerrig.sensitivity import MorrisConfig, SobolConfig, design
 
@@ -152,7 +152,7 @@ class ScaleAxisConfig(StrictModel):
 
 class MonteCarloConfig(StrictModel):
     """Monte Carlo over the parameter uncertainty (``[disturbances.uncertainty]``,
-    :class:`rig_model.config.UncertaintyConfig`): ``count`` runs whose uncertainty seeds (and,
+    :class:`rollerrig.rig_model.config.UncertaintyConfig`): ``count`` runs whose uncertainty seeds (and,
     with ``noise_seed``, measurement-noise seeds) are drawn without repetition from ``seed``;
     the relative stds, when given, replace the base scenario's for every run. The uncertainty
     acts on the 3D rig's bodies and suspensions; the 2D virtual rigs have neither."""

@@ -12,7 +12,7 @@ licence notes), scenarios and sweeps (:data:`COPIED_FOLDERS`) and a README::
     DIR/sweeps/...                         base scenarios -> "../scenarios/<name>.toml"
 
 Every reference between the copies is rewritten relative to the file that holds it (the files
-resolve references relative to themselves first, :func:`rig_model.base.config.resolve_reference`),
+resolve references relative to themselves first, :func:`rollerrig.rig_model.base.config.resolve_reference`),
 so ``rollerrig run DIR/scenarios/<name>.toml`` uses the edited copies and the folder can be moved
 as a whole. Comments and layout of the files are kept (``tomlkit``). A scenario that relies on
 the default vehicle or rig gets the key written out. In a sweep, every string value of its
@@ -34,8 +34,8 @@ from typing import Any
 import tomlkit
 from tomlkit.items import Table
 
-from rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig import __version__
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig.scenario import ScenarioConfig
 
 #: The shipped folders copied into a working folder (``contact/`` holds model tables, not

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.profiles import Profile, TabulatedProfile, build_profile
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.profiles import Profile, TabulatedProfile, build_profile
 
 RIG = load_rig("rigs/mdm_1to5.toml")
 VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")

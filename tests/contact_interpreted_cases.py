@@ -24,8 +24,8 @@ from contact_cases import (
 )
 from scipy.spatial.transform import Rotation
 
-from rig_model.contact import BodyMotion, ContactDetector, RigContact, contact_wrench
-from rig_model.profiles import CircularCrown, Cone, Cylinder, Mirrored, Profile, Shifted
+from rollerrig.rig_model.contact import BodyMotion, ContactDetector, RigContact, contact_wrench
+from rollerrig.rig_model.profiles import CircularCrown, Cone, Cylinder, Mirrored, Profile, Shifted
 
 #: (name, wheel, roller, poses, lateral centre) of the detection cases
 PAIRS: list[tuple[str, Profile, Profile, int, float]] = [

@@ -1,7 +1,7 @@
 """Drive a rig model alone (no HIL blocks) and sample it through its ports: the tests' probe.
 
-:func:`run` advances a :class:`rig_model.exudyn_rig.model.RigModel` to ``t_end`` and records, at the state
-time of every ``period`` and at the end, what the sensors give (``measure()``, keys
+:func:`run` advances a :class:`rollerrig.rig_model.exudyn_rig.model.RigModel` to ``t_end`` and records, at
+the state time of every ``period`` and at the end, what the sensors give (``measure()``, keys
 ``measured.<field>``) and the ground truth (``truth()``, keys ``truth.<field>``), plus ``time``.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from rig_model.sensors import RigMeasurements, RigTruth
+from rollerrig.rig_model.sensors import RigMeasurements, RigTruth
 
 
 def run(

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, relative_sliding
+from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, relative_sliding
 
 
 def test_relative_sliding_eq16_edge_cases() -> None:

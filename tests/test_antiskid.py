@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from hil_blocks.antiskid import AntiSkid, AntiSkidConfig, AntiSkidInput
+from rollerrig.hil_blocks.antiskid import AntiSkid, AntiSkidConfig, AntiSkidInput
 
 R = 0.46
 V = 69.0

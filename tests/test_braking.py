@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_blocks.brake import APPLY, BrakeCylinder
-from hil_blocks.diagram import OMEGA_STICK
-from hil_blocks.virtual_train import total_mass
+from rollerrig.hil_blocks.brake import APPLY, BrakeCylinder
+from rollerrig.hil_blocks.diagram import OMEGA_STICK
+from rollerrig.hil_blocks.virtual_train import total_mass
 from rollerrig.metrics import check_acceptance, compute_metrics
 from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation

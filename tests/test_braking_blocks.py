@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
-from hil_blocks.brake import (
+from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.hil_blocks.brake import (
     APPLY,
     DUMP,
     HOLD,
@@ -20,7 +20,7 @@ from hil_blocks.brake import (
     BrakeCylinderConfig,
     BrakeDemand,
 )
-from hil_blocks.rail_adhesion import (
+from rollerrig.hil_blocks.rail_adhesion import (
     AdhesionPatch,
     LineConfig,
     RailAdhesion,
@@ -28,9 +28,9 @@ from hil_blocks.rail_adhesion import (
     recovered_mu,
     wheelset_offsets,
 )
-from hil_blocks.wsp import Wsp, WspConfig
-from rig_model.base.config import ConfigError, validate_dict
-from rig_model.base.vehicle import load_vehicle
+from rollerrig.hil_blocks.wsp import Wsp, WspConfig
+from rollerrig.rig_model.base.config import ConfigError, validate_dict
+from rollerrig.rig_model.base.vehicle import load_vehicle
 
 DT = 1e-3
 

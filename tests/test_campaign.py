@@ -30,9 +30,6 @@ import pytest
 from distributed import Client, LocalCluster
 from terminal_signals import ctrl_c_as_in_a_terminal
 
-from rig_model.base.config import ConfigError
-from rig_model.config import UncertaintyConfig
-from rig_model.exudyn_rig.parameters import BODY_NAMES, ELEMENT_NAMES, rig_parameters
 from rollerrig.campaign import RunTask, execute_run, run_campaign
 from rollerrig.campaign_report import metric_columns
 from rollerrig.campaign_store import (
@@ -45,6 +42,9 @@ from rollerrig.campaign_store import (
 )
 from rollerrig.cli import main
 from rollerrig.results import flatten
+from rollerrig.rig_model.base.config import ConfigError
+from rollerrig.rig_model.config import UncertaintyConfig
+from rollerrig.rig_model.exudyn_rig.parameters import BODY_NAMES, ELEMENT_NAMES, rig_parameters
 from rollerrig.scenario import load_scenario
 from rollerrig.sweep import load_sweep
 

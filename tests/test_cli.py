@@ -22,10 +22,10 @@ import pytest
 import scipy.io
 from terminal_signals import ctrl_c_as_in_a_terminal
 
-from rig_model.base.config import DATA_DIR
 from rollerrig.cli import main
 from rollerrig.metrics import SUMMARY_KEYS
 from rollerrig.results import read_csv
+from rollerrig.rig_model.base.config import DATA_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = ["backend=2d", "duration=1.6", "metrics.window=[1.2, 1.6]"]

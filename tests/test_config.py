@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from rig_model.base.config import ConfigError, load_toml, read_toml
-from rig_model.base.rig import RigConfig, load_rig
-from rig_model.base.scaling import Scaling
-from rig_model.base.vehicle import VehicleConfig, load_vehicle
+from rollerrig.rig_model.base.config import ConfigError, load_toml, read_toml
+from rollerrig.rig_model.base.rig import RigConfig, load_rig
+from rollerrig.rig_model.base.scaling import Scaling
+from rollerrig.rig_model.base.vehicle import VehicleConfig, load_vehicle
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference"
 

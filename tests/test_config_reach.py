@@ -19,9 +19,9 @@ from typing import Any
 import pytest
 from pydantic import BaseModel
 
-from rig_model.base.config import ConfigError, StrictModel
 from rollerrig.metrics import check_acceptance
 from rollerrig.results import write_results
+from rollerrig.rig_model.base.config import ConfigError, StrictModel
 from rollerrig.scenario import DERIVED_KEYS, AcceptanceConfig, load_scenario
 from rollerrig.simulation import HilSimulation
 

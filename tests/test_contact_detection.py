@@ -28,8 +28,8 @@ from contact_cases import (
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
-from rig_model.contact import ContactDetector, ContactPoint, detect_contacts
-from rig_model.profiles import (
+from rollerrig.rig_model.contact import ContactDetector, ContactPoint, detect_contacts
+from rollerrig.rig_model.profiles import (
     CircularCrown,
     Cone,
     Cylinder,
@@ -446,8 +446,8 @@ def test_root_pair_between_grid_points_is_found() -> None:
 @pytest.mark.parametrize("threshold", [0.0, 2e-4, 1e-3])
 def test_gap_window_finds_what_the_whole_grid_finds(threshold: float) -> None:
     """The detection evaluates the grid only where the gap bound allows a contact
-    (``rig_model.contact.kernels.detection._gap_window``); on the whole grid (``detect_on_grid`` of the full
-    ``scan``) it finds exactly the same contacts, over random poses of the default profiles:
+    (``rollerrig.rig_model.contact.kernels.detection._gap_window``); on the whole grid (``detect_on_grid`` of
+    the full ``scan``) it finds exactly the same contacts, over random poses of the default profiles:
     lateral offsets up to the flange, yaw and roll, from clear of the roller to deep overlap."""
     det = ContactDetector(WHEEL, ROLLER)
     rng = np.random.default_rng(3)

@@ -1,4 +1,4 @@
-"""Wheel-roller contact forces (rig_model.contact), eqs. (13)-(15).
+"""Wheel-roller contact forces (rollerrig.rig_model.contact), eqs. (13)-(15).
 
 Test geometry (roller frame: x forward, y along the roller axis, z up): a roller of radius R at the
 origin spinning about +y, a wheel of the same radius above it (axis along y, centre at
@@ -18,8 +18,8 @@ import pytest
 from scipy.integrate import cumulative_trapezoid
 from scipy.spatial.transform import Rotation
 
-from rig_model.base.rig import MaterialConfig
-from rig_model.contact import (
+from rollerrig.rig_model.base.rig import MaterialConfig
+from rollerrig.rig_model.contact import (
     BodyMotion,
     ContactPoint,
     contact_wrench,
@@ -27,7 +27,7 @@ from rig_model.contact import (
     pair_wrench,
     she_saturation,
 )
-from rig_model.profiles import CircularCrown, Cylinder
+from rollerrig.rig_model.profiles import CircularCrown, Cylinder
 
 R = 0.092
 DELTA = 4e-6
@@ -102,7 +102,7 @@ def test_normal_force_equals_hertz_closed_form() -> None:
 
 @pytest.mark.parametrize("crown_on", ["wheel", "roller"])
 def test_detected_contact_normal_force_is_hertz_closed_form(crown_on: str) -> None:
-    # end to end with rig_model.contact: a crown of radius R/2 on one body, the other a cylinder,
+    # end to end with rollerrig.rig_model.contact: a crown of radius R/2 on one body, the other a cylinder,
     # both rolling radii R: A = B = 1/R, i.e. a sphere of radius R/2 on a plane
     crowned = CircularCrown(R, R / 2.0, -0.01, 0.01)
     cylinder = Cylinder(R, -0.01, 0.01)

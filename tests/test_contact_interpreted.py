@@ -1,4 +1,4 @@
-"""The contact kernels (rig_model.contact.kernels, the one implementation of the contact maths)
+"""The contact kernels (rollerrig.rig_model.contact.kernels, the one implementation of the contact maths)
 compiled by numba against the same functions interpreted by Python (``NUMBA_DISABLE_JIT=1``),
 plus the parts of the kernels that have a direct reference: the profile evaluator against
 ``Profile.eval_scalar``, the table interpolation against ``np.interp``, the spline that stands
@@ -24,9 +24,17 @@ import pytest
 from contact_cases import R_ROLLER, R_WHEEL, RIG, ROLLER, WHEEL
 from scipy.optimize import brentq
 
-from rig_model.contact import BodyMotion, ContactDetector, contact_wrench, detect_contacts
-from rig_model.contact.kernels import detection as detection_kernel
-from rig_model.profiles import CircularCrown, Cone, Cylinder, Mirrored, Profile, Shifted, TabulatedProfile
+from rollerrig.rig_model.contact import BodyMotion, ContactDetector, contact_wrench, detect_contacts
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
+from rollerrig.rig_model.profiles import (
+    CircularCrown,
+    Cone,
+    Cylinder,
+    Mirrored,
+    Profile,
+    Shifted,
+    TabulatedProfile,
+)
 
 #: Compiled and interpreted code run the same operations on the same floats, so the results are
 #: equal to rounding: LLVM may contract a * b + c into one fused multiply-add and evaluates

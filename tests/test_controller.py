@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil_blocks.controller import Controller, ControllerConfig, ControllerInput
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
+from rollerrig.hil_blocks.controller import Controller, ControllerConfig, ControllerInput
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
 
 
 @pytest.fixture(scope="module")

@@ -24,11 +24,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 from terminal_signals import ctrl_c_as_in_a_terminal
 
-from dashboard.app import serve
-from dashboard.filter_band import FilterBankView
-from dashboard.history import SignalHistory, minmax_decimate
-from dashboard.scenario_state import imbalance_of, imbalance_overrides
-from dashboard.scene import (
+from rollerrig.dashboard.app import serve
+from rollerrig.dashboard.filter_band import FilterBankView
+from rollerrig.dashboard.history import SignalHistory, minmax_decimate
+from rollerrig.dashboard.scenario_state import imbalance_of, imbalance_overrides
+from rollerrig.dashboard.scene import (
     RigGeometry,
     exaggerate_rotations,
     minimal_rotations,
@@ -37,11 +37,11 @@ from dashboard.scene import (
     split_contact_forces,
     split_spin,
 )
-from dashboard.session import SimulationSession
-from dashboard.traces import TRACE_PLOTS, to_csv
-from hil_blocks.multistate_filter import NO_BAND, MultiStateFilter
-from rig_model.profiles import Cylinder
-from rig_model.virtual_rig import synthetic_imbalance
+from rollerrig.dashboard.session import SimulationSession
+from rollerrig.dashboard.traces import TRACE_PLOTS, to_csv
+from rollerrig.hil_blocks.multistate_filter import NO_BAND, MultiStateFilter
+from rollerrig.rig_model.profiles import Cylinder
+from rollerrig.rig_model.virtual_rig import synthetic_imbalance
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 from rollerrig.simulation import HilSimulation
 
@@ -453,7 +453,7 @@ def test_process_session_runs_elsewhere_and_reports_its_death() -> None:
 
 def test_ctrl_c_shuts_down_cleanly() -> None:
     code = (
-        "from dashboard.app import main\n"
+        "from rollerrig.dashboard.app import main\n"
         f"raise SystemExit(main([{str(SMOKE)!r}, '--port', '0', '--set', 'backend=\"2d\"']))\n"
     )
     proc = subprocess.Popen(

@@ -1,4 +1,4 @@
-"""The dashboard's braking view and brake control (:mod:`dashboard.braking_view`, issue 19).
+"""The dashboard's braking view and brake control (:mod:`rollerrig.dashboard.braking_view`, issue 19).
 
 * the speeds plot is the train speed and the wheels' ``r w`` in km/h, computed here from the
   history rows (x 3.6, the wagon's wheel radius typed from the vehicle file);
@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 import viser
 
-from dashboard.app import serve
-from dashboard.braking_view import AHEAD_M, CHANNELS, BrakingView, state_text
-from dashboard.history import SignalHistory
-from hil_blocks.rail_adhesion import wheelset_offsets
+from rollerrig.dashboard.app import serve
+from rollerrig.dashboard.braking_view import AHEAD_M, CHANNELS, BrakingView, state_text
+from rollerrig.dashboard.history import SignalHistory
+from rollerrig.hil_blocks.rail_adhesion import wheelset_offsets
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 
 DT = 1e-3

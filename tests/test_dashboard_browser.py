@@ -25,7 +25,7 @@ from headless_chromium import WEBGL_ARGS, require_chromium
 from playwright.sync_api import Error as PlaywrightError
 from playwright.sync_api import sync_playwright
 
-from dashboard.app import serve
+from rollerrig.dashboard.app import serve
 from rollerrig.scenario import SCENARIO_DIR
 
 CHROMIUM = require_chromium()

@@ -1,4 +1,4 @@
-"""The dashboard's Devices tab (:mod:`dashboard.devices_view`), against independent computations.
+"""The dashboard's Devices tab (:mod:`rollerrig.dashboard.devices_view`), against independent computations.
 
 * :func:`describe` gives the expected text (written out here) for ideal devices, with and without
   measurement noise, for the default realistic devices and for changed ones (instantaneous drive,
@@ -21,10 +21,17 @@ import numpy as np
 import pytest
 import viser
 
-from dashboard.app import serve
-from dashboard.devices_view import CHANNELS, DEFAULT_DRIVE, DRIVES, DevicesView, describe, speed_error_data
-from dashboard.history import SignalHistory, minmax_decimate
-from rig_model.config import DevicesConfig, DriveConfig, EncoderConfig, RollerDriveConfig
+from rollerrig.dashboard.app import serve
+from rollerrig.dashboard.devices_view import (
+    CHANNELS,
+    DEFAULT_DRIVE,
+    DRIVES,
+    DevicesView,
+    describe,
+    speed_error_data,
+)
+from rollerrig.dashboard.history import SignalHistory, minmax_decimate
+from rollerrig.rig_model.config import DevicesConfig, DriveConfig, EncoderConfig, RollerDriveConfig
 from rollerrig.scenario import SCENARIO_DIR
 
 DT = 1e-3

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from dashboard.compare import (
+from rollerrig.cli import main as rollerrig_main
+from rollerrig.dashboard.compare import (
     CHANNELS,
     PREVIOUS_RUN,
     load_results,
@@ -27,11 +28,16 @@ from dashboard.compare import (
     results_folders,
     symmetric_range,
 )
-from dashboard.history import SignalHistory
-from dashboard.spectrum import CHANNELS as SPECTRUM_CHANNELS
-from dashboard.spectrum import F_MAX_HZ, SpectrumView, decade_range, history_spectrum, torque_spectrum
-from rig_model.base.config import ConfigError
-from rollerrig.cli import main as rollerrig_main
+from rollerrig.dashboard.history import SignalHistory
+from rollerrig.dashboard.spectrum import CHANNELS as SPECTRUM_CHANNELS
+from rollerrig.dashboard.spectrum import (
+    F_MAX_HZ,
+    SpectrumView,
+    decade_range,
+    history_spectrum,
+    torque_spectrum,
+)
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 from rollerrig.simulation import HilSimulation
 

@@ -30,10 +30,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.config import DevicesConfig, DriveConfig, EncoderConfig, ForceSensorConfig, SensorNoiseConfig
-from rig_model.devices import Drive
-from rig_model.sensors import Sensors
-from rig_model.sensors.devices import Encoder, ForceSensor
+from rollerrig.rig_model.config import (
+    DevicesConfig,
+    DriveConfig,
+    EncoderConfig,
+    ForceSensorConfig,
+    SensorNoiseConfig,
+)
+from rollerrig.rig_model.devices import Drive
+from rollerrig.rig_model.sensors import Sensors
+from rollerrig.rig_model.sensors.devices import Encoder, ForceSensor
 from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation
 
@@ -150,7 +156,7 @@ def test_noise_adds_to_the_devices() -> None:
     dt, devices = 1e-3, DevicesConfig(kind="realistic")
     quiet = Sensors(SensorNoiseConfig(), dt, 1, devices=devices)
     noisy = Sensors(SensorNoiseConfig(enabled=True), dt, 1, devices=devices)
-    from rig_model.sensors import MeasurementNoise
+    from rollerrig.rig_model.sensors import MeasurementNoise
 
     reference = MeasurementNoise(SensorNoiseConfig(enabled=True), dt, seed=0)
     for k in range(30):
@@ -238,9 +244,9 @@ def test_ideal_devices_are_the_neutral_devices_3d(tmp_path: Path) -> None:
 
 def test_the_2d_rig_holds_what_its_drives_deliver() -> None:
     """Behind ``apply``: the held torques are the drives' outputs, the rotor adds to the roller."""
-    from rig_model.base.rig import load_rig
-    from rig_model.base.vehicle import load_vehicle
-    from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+    from rollerrig.rig_model.base.rig import load_rig
+    from rollerrig.rig_model.base.vehicle import load_vehicle
+    from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 
     rig, dt = load_rig("rigs/mdm_1to5.toml"), 1e-3
     devices = DevicesConfig(kind="realistic")

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from hil_blocks.diagram import PER_WHEELSET, ROW_LENGTH, TRAIN, HilConfig, HilDiagram
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+from rollerrig.hil_blocks.diagram import PER_WHEELSET, ROW_LENGTH, TRAIN, HilConfig, HilDiagram
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation
 
@@ -86,7 +86,7 @@ def test_antiskid_engages_when_demand_exceeds_adhesion(runs, setup) -> None:
     assert np.all(real <= demand[w][:, None])
     assert demand[w].min() > 3 * real.mean()  # the demand keeps rising, the torque is held
     # what the virtual wheel transmits while the anti-skid cycles: its angular momentum balance
-    # over the window against the creep curve typed in (independent of hil_blocks.adhesion)
+    # over the window against the creep curve typed in (independent of rollerrig.hil_blocks.adhesion)
     mean_torque, adhesion, momentum, bound = _momentum_balance(rec, vehicle, w)
     np.testing.assert_array_less(np.abs(mean_torque - adhesion - momentum), bound)
     # the curve's peak mu_s N r bounds the adhesion torque: the held torque stays at or under it
@@ -96,7 +96,7 @@ def test_antiskid_engages_when_demand_exceeds_adhesion(runs, setup) -> None:
     assert np.all(real.mean(axis=0) > 0.6 * limit[w].mean(axis=0))
 
 
-#: The creep curve of the virtual wheel (hil_blocks.adhesion defaults, typed in from its docstring)
+#: The creep curve of the virtual wheel (rollerrig.hil_blocks.adhesion defaults, typed in from its docstring)
 MU_STATIC, MU_DYNAMIC, DELTA_PEAK, DELTA_DECAY = 0.05, 0.04, 0.01, 0.1
 
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hil_blocks.estimator import EstimatorConfig, EstimatorInput, TorqueEstimator
-from rig_model.base.scaling import Scaling
+from rollerrig.hil_blocks.estimator import EstimatorConfig, EstimatorInput, TorqueEstimator
+from rollerrig.rig_model.base.scaling import Scaling
 
 DT = 1e-3
 R_WHEEL_FULL = 0.46  # m, Manchester wheelset

@@ -21,12 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hil_blocks.adhesion import AdhesionConfig
-from hil_blocks.rail_adhesion import RailAdhesion
-from rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig.campaign_report import format_plan, format_summary
 from rollerrig.campaign_store import RUN_FILE, RUNS_DIR, check_campaign_folder, run_states
 from rollerrig.cli import main
+from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.hil_blocks.rail_adhesion import RailAdhesion
 from rollerrig.metrics import (
     METRIC_UNITS,
     PACED_OVERRUN_SHARE_MAX,
@@ -35,6 +34,7 @@ from rollerrig.metrics import (
     run_criteria,
 )
 from rollerrig.results import flatten
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig.scenario import DERIVED_KEYS, load_scenario
 from rollerrig.sweep import load_sweep
 
@@ -414,7 +414,7 @@ def test_a_finished_campaign_starts_no_cluster(tmp_path: Path) -> None:
 
 
 def test_the_dashboard_spectrum_axis_has_the_same_floor() -> None:
-    from dashboard.spectrum import decade_range
+    from rollerrig.dashboard.spectrum import decade_range
 
     lo, hi = decade_range(np.array([1e4, 1e2, 1e-30]))  # 1e-30: numerical zero
     assert hi == 1e4 and lo >= 1e4 * 1e-13

@@ -20,9 +20,9 @@ pytest.importorskip("pythonfmu")
 
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from hil_blocks.diagram import PER_WHEELSET, TRAIN  # noqa: E402
 from rollerrig.cli import main  # noqa: E402
 from rollerrig.fmu_export import export_fmu  # noqa: E402
+from rollerrig.hil_blocks.diagram import PER_WHEELSET, TRAIN  # noqa: E402
 from rollerrig.recorder import TRUTH  # noqa: E402
 from rollerrig.scenario import load_scenario  # noqa: E402
 from rollerrig.simulation import HilSimulation  # noqa: E402

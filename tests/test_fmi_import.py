@@ -1,8 +1,8 @@
 """FMUs as HIL blocks (``kind = "fmu"``, :mod:`rollerrig.fmu_block`).
 
 References: a pythonfmu FMU re-implementing the paper's torque ramp (section 4) gives the same
-run as the built-in :class:`hil_blocks.torque_demand.TorqueRamp` with the same parameters; an
-anti-skid FMU wrapping the built-in :class:`hil_blocks.antiskid.AntiSkid` (direct feedthrough
+run as the built-in :class:`rollerrig.hil_blocks.torque_demand.TorqueRamp` with the same parameters; an
+anti-skid FMU wrapping the built-in :class:`rollerrig.hil_blocks.antiskid.AntiSkid` (direct feedthrough
 through its getters) gives the built-in run; the Modelica Reference FMU ``Stair``, built here
 from its vendored C sources with CMake (``tests/reference_fmus``), gives its documented output
 ``Stair_out.csv`` as the torque demand. Each bad-FMU case gives its one message.
@@ -28,12 +28,12 @@ import pytest
 pytest.importorskip("fmpy")
 pythonfmu = pytest.importorskip("pythonfmu")
 
-from hil_blocks.fmu_config import FmuBlockConfig  # noqa: E402
-from rig_model.base.config import ConfigError, read_toml  # noqa: E402
 from rollerrig.cli import main  # noqa: E402
 from rollerrig.fmu_block import FmuInstance, FmuTorqueDemand, unzip_fmu  # noqa: E402
+from rollerrig.hil_blocks.fmu_config import FmuBlockConfig  # noqa: E402
 from rollerrig.metrics import compute_metrics  # noqa: E402
 from rollerrig.results import to_toml  # noqa: E402
+from rollerrig.rig_model.base.config import ConfigError, read_toml  # noqa: E402
 from rollerrig.scenario import load_scenario, resolve_scenario_path  # noqa: E402
 from rollerrig.simulation import HilSimulation  # noqa: E402
 
@@ -83,7 +83,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 PARAMETER = {"causality": Fmi2Causality.parameter, "variability": Fmi2Variability.fixed}
 
-from hil_blocks.antiskid import AntiSkid, AntiSkidConfig
+from rollerrig.hil_blocks.antiskid import AntiSkid, AntiSkidConfig
 from rollerrig.fmu_slave import NAMESPACES
 
 NAMESPACES.append(globals())  # pythonfmu 0.7.0 loader (rollerrig.fmu_export)
@@ -125,7 +125,7 @@ class WrappedAntiSkid(Fmi2Slave):
 CONTROLLER_SCRIPT = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
 
-from hil_blocks.controller import Controller, ControllerConfig
+from rollerrig.hil_blocks.controller import Controller, ControllerConfig
 from rollerrig.fmu_slave import NAMESPACES
 from rollerrig.scenario import load_scenario
 
@@ -167,7 +167,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 PARAMETER = {"causality": Fmi2Causality.parameter, "variability": Fmi2Variability.fixed}
 
-from hil_blocks.wsp import Wsp, WspConfig
+from rollerrig.hil_blocks.wsp import Wsp, WspConfig
 from rollerrig.fmu_slave import NAMESPACES
 
 NAMESPACES.append(globals())  # pythonfmu 0.7.0 loader (rollerrig.fmu_export)

@@ -1,4 +1,4 @@
-"""Hertz normal contact (rig_model.contact.hertz) against closed forms and the reference table."""
+"""Hertz normal contact (rollerrig.rig_model.contact.hertz) against closed forms and the reference table."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.contact import hertz
+from rollerrig.rig_model.contact import hertz
 
 TABLE = Path(__file__).resolve().parent.parent / "data" / "contact" / "hertz_coefficients.csv"
 E_STEEL = 2.0992e11

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hil_blocks.diagram import HilConfig, HilDiagram
-from hil_blocks.estimator import EstimatorConfig
-from hil_blocks.inertia_identifier import InertiaIdentifier, InertiaIdentifierConfig
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
+from rollerrig.hil_blocks.estimator import EstimatorConfig
+from rollerrig.hil_blocks.inertia_identifier import InertiaIdentifier, InertiaIdentifierConfig
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 
 DT = 1e-3
 

@@ -1,4 +1,4 @@
-"""Kalker linear-theory coefficients (rig_model.contact.kalker) against the published table."""
+"""Kalker linear-theory coefficients (rollerrig.rig_model.contact.kalker) against the published table."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.contact import kalker
+from rollerrig.rig_model.contact import kalker
 
 TABLE = Path(__file__).resolve().parent.parent / "data" / "contact" / "kalker_coefficients.csv"
 NU_NODES = (0.0, 0.25, 0.5)

@@ -1,4 +1,4 @@
-"""rig_model.kernel_cache: a cached kernel that calls a kernel of another module is recompiled
+"""rollerrig.rig_model.kernel_cache: a cached kernel that calls a kernel of another module is recompiled
 when only that other module changes (numba alone would keep the old machine code)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ CALLER = """
 import sys
 from numba import njit
 import callee
-from rig_model import kernel_cache
+from rollerrig.rig_model import kernel_cache
 
 @njit(cache=True)
 def twice():

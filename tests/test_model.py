@@ -1,7 +1,7 @@
 """Exudyn rig model: static equilibrium, state handling, traction, bad input (paper 3.1.1).
 
 Runs use RK44 at 0.5 ms unless a test says otherwise (the fixed step that resolves the wheelset's
-contact modes, see rig_model.exudyn_rig.model); simulated times are short to keep the file fast.
+contact modes, see rollerrig.rig_model.exudyn_rig.model); simulated times are short to keep the file fast.
 """
 
 from __future__ import annotations
@@ -11,11 +11,15 @@ import numpy as np
 import pytest
 import rig_probe
 
-from rig_model.config import ImbalanceConfig, UncertaintyConfig, load_rig_model
-from rig_model.exudyn_rig.builder import bump_stop_force
-from rig_model.exudyn_rig.disturbances import ParameterFactors, RollerImbalance, wheelset_imbalance_inertia
-from rig_model.exudyn_rig.kinematics import rotation_matrix
-from rig_model.exudyn_rig.model import RigModel, RigSimulationError
+from rollerrig.rig_model.config import ImbalanceConfig, UncertaintyConfig, load_rig_model
+from rollerrig.rig_model.exudyn_rig.builder import bump_stop_force
+from rollerrig.rig_model.exudyn_rig.disturbances import (
+    ParameterFactors,
+    RollerImbalance,
+    wheelset_imbalance_inertia,
+)
+from rollerrig.rig_model.exudyn_rig.kinematics import rotation_matrix
+from rollerrig.rig_model.exudyn_rig.model import RigModel, RigSimulationError
 
 
 def _config(kind: str = "explicit", step: float = 5e-4, **disturbances):
@@ -234,7 +238,7 @@ def test_uncertain_masses_keep_the_static_equilibrium() -> None:
     cfg.disturbances.uncertainty = UncertaintyConfig(seed=3, mass_std=0.05, stiffness_std=0.05)
     model = RigModel(cfg)
     nominal = _vertical_load_from_config(cfg)
-    # recomputed from the config masses and the documented draw (rig_model.exudyn_rig.disturbances:
+    # recomputed from the config masses and the documented draw (rollerrig.rig_model.exudyn_rig.disturbances:
     # factors 1 + std clip(n, -3, 3), n from default_rng(seed), bodies first, in BODY order),
     # not from the model's own loads
     n = np.clip(np.random.default_rng(3).standard_normal(4), -3.0, 3.0)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import rig_probe
 
-from rig_model.config import ImbalanceConfig, load_rig_model
-from rig_model.exudyn_rig.model import RigModel
-from rig_model.exudyn_rig.parameters import rig_parameters
-from rig_model.virtual_rig import VirtualRollerRigConfig
+from rollerrig.rig_model.config import ImbalanceConfig, load_rig_model
+from rollerrig.rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.exudyn_rig.parameters import rig_parameters
+from rollerrig.rig_model.virtual_rig import VirtualRollerRigConfig
 
 UNBALANCE = 3e-4  # kg m, scaled rig
 
@@ -61,7 +61,7 @@ def test_roller_imbalance_amplitude_grows_with_speed_squared() -> None:
 def _fore_and_aft_estimate(omega: float) -> tuple[float, float]:
     """Amplitudes [N] of the contact force at the front and rear roller when the front wheelset
     carries the rotating force ``F = U w^2``: a linear fore-and-aft model built from the config's
-    parameters (:func:`rig_model.exudyn_rig.parameters.rig_parameters`), independent of the
+    parameters (:func:`rollerrig.rig_model.exudyn_rig.parameters.rig_parameters`), independent of the
     multibody run. Wheelsets ``m`` on their primary springs ``z = k_x + i w c_x`` to the bogie
     ``m_b`` (held by the traction rod and the secondary, ``k_b + i w c_b``); each contact a creep
     damper ``c = f11 / (r w)`` (f11 of both wheels, the 2D rig's design value) between the wheel,

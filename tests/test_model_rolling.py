@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import rig_probe
 
-from rig_model.config import load_rig_model
-from rig_model.contact import PAIRS
-from rig_model.exudyn_rig.equilibrium import offset_pose, wheelset_contact
-from rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.contact import PAIRS
+from rollerrig.rig_model.exudyn_rig.equilibrium import offset_pose, wheelset_contact
+from rollerrig.rig_model.exudyn_rig.model import RigModel
 
 
 def test_free_rolling_keeps_speeds_and_stays_centred() -> None:
@@ -89,9 +89,9 @@ def kinematic_hunting_frequency(model: RigModel, wheel_speed: float, shift: floa
     The application of roller rigs to railway vehicle dynamics, Vehicle System Dynamics 31,
     1999; the derivation above is ours, that paper was not re-read for it). Here ``r_j``,
     ``R_j`` are measured: the front wheelset's contacts by
-    :func:`rig_model.exudyn_rig.equilibrium.wheelset_contact` (contact detection of the
+    :func:`rollerrig.rig_model.exudyn_rig.equilibrium.wheelset_contact` (contact detection of the
     profiles) at lateral shifts ``+-shift`` in the loaded static pose of
-    :func:`~rig_model.exudyn_rig.equilibrium.offset_pose`; ``b0`` is the half lateral distance
+    :func:`~rollerrig.rig_model.exudyn_rig.equilibrium.offset_pose`; ``b0`` is the half lateral distance
     of the centred contacts, ``V = Omega r0``.
     """
     params, contact, eq = model.parameters, model.contact, model.equilibrium

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import rig_probe
 
-from rig_model.config import load_rig_model
-from rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.exudyn_rig.model import RigModel
 
 T_END = 0.2
 

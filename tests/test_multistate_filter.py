@@ -9,7 +9,12 @@ import pytest
 from pydantic import ValidationError
 from scipy import signal
 
-from hil_blocks.multistate_filter import NO_BAND, FilterInput, MultiStateFilter, MultiStateFilterConfig
+from rollerrig.hil_blocks.multistate_filter import (
+    NO_BAND,
+    FilterInput,
+    MultiStateFilter,
+    MultiStateFilterConfig,
+)
 
 DT = 1e-3
 SETTLE_S = 1.3  # impulse response of the slowest (lowest) band decays below 1e-4 in ~1.2 s

@@ -7,8 +7,8 @@ import pytest
 from pydantic import ValidationError
 from scipy import signal
 
-from rig_model.config import SensorNoiseConfig
-from rig_model.sensors import MeasurementNoise
+from rollerrig.rig_model.config import SensorNoiseConfig
+from rollerrig.rig_model.sensors import MeasurementNoise
 
 DT = 1e-3
 CONFIG = SensorNoiseConfig(enabled=True, w_rm_rms=0.01, t_mis_rms=2.0, cutoff_hz=40.0, order=2)

@@ -4,7 +4,7 @@ independent computations.
 * all round (the default): no geometry rows, and the 3D contact through the feature's path
   with zero deviations (every contact through ``deviate_contact``) is bit for bit the contact
   without it, on seeded random rig states (``tests/test_rig_contact.py``);
-* :func:`rig_model.out_of_round.radius_deviation`: its derivative against central finite
+* :func:`rollerrig.rig_model.out_of_round.radius_deviation`: its derivative against central finite
   differences of itself; the flat's depth at its centre, zero outside it, the polygon's and the
   eccentricity's closed forms;
 * a static deviation in the 3D contact: the normal force of the deviated contact against the
@@ -24,12 +24,12 @@ import pytest
 from pydantic import ValidationError
 from test_rig_contact import FUSED, R_ROLLER, R_WHEEL, deepest, random_state, rig_contact, wheelset_pose
 
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.config import OutOfRoundConfig, OutOfRoundSetConfig, load_rig_model
-from rig_model.contact import RigContact
-from rig_model.out_of_round import N_GEOMETRY, geometry, pack_rotors, radius_deviation
-from rig_model.virtual_rig import VirtualRollerRig, VirtualRollerRigConfig
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.config import OutOfRoundConfig, OutOfRoundSetConfig, load_rig_model
+from rollerrig.rig_model.contact import RigContact
+from rollerrig.rig_model.out_of_round import N_GEOMETRY, geometry, pack_rotors, radius_deviation
+from rollerrig.rig_model.virtual_rig import VirtualRollerRig, VirtualRollerRigConfig
 
 ARRAYS = ("wheelset_force", "wheelset_torque", "roller_force", "roller_torque", "contact_count")
 
@@ -187,7 +187,7 @@ def test_bad_config_names_the_key() -> None:
         geometry(OutOfRoundConfig(flat_depth=1e-4, flat_length=0.05), 0.005)
 
 
-# --- the 2D backend (rig_model.virtual_rig) ---------------------------------------------------
+# --- the 2D backend (rollerrig.rig_model.virtual_rig) ---------------------------------------------------
 
 
 def _rig2d(wheel: dict | None, roller: dict | None = None, **config: float) -> VirtualRollerRig:
@@ -245,10 +245,10 @@ def test_2d_static_deviation_is_the_hertz_equilibrium() -> None:
     """At rest a wheel eccentricity ``e`` at the bottom lifts the wheelset on its suspension:
     the settled normal force solves ``2 K (delta_0 + e - z)^1.5 = N_0 + k_p z`` (Hertz closed
     form, solved here by bisection), ``N = N_0 + k_p z``; ``K`` is the Hertz stiffness of the
-    contact tables at the rig's curvatures (``rig_model.contact.hertz.hertz_stiffness``)."""
+    contact tables at the rig's curvatures (``rollerrig.rig_model.contact.hertz.hertz_stiffness``)."""
     from scipy.optimize import brentq
 
-    from rig_model.contact.hertz import effective_modulus, hertz_stiffness
+    from rollerrig.rig_model.contact.hertz import effective_modulus, hertz_stiffness
 
     e = 3e-6
     rig = _rig2d({"eccentricity": e, "eccentricity_phase": -0.5 * math.pi}, {}, initial_omega=0.0)
@@ -298,7 +298,7 @@ def test_3d_polygon_excites_n_times_the_rotor_speed(rotor: str, order: int) -> N
     150 rad/s, within one bin (2 Hz), no torques."""
     import rig_probe
 
-    from rig_model.exudyn_rig.model import RigModel
+    from rollerrig.rig_model.exudyn_rig.model import RigModel
 
     cfg = load_rig_model()
     cfg.solver.kind = "explicit"

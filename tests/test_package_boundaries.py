@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-import hil_blocks
-import rig_model.base
+import rollerrig.hil_blocks
+import rollerrig.rig_model.base
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -35,14 +35,18 @@ def test_a_wrong_import_breaks_a_contract(tmp_path: Path) -> None:
         shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
     contact = tmp_path / "rig_model" / "contact" / "detection.py"
-    contact.write_text(contact.read_text() + "\nfrom hil_blocks.diagram import HilDiagram  # noqa: E402\n")
+    contact.write_text(
+        contact.read_text() + "\nfrom rollerrig.hil_blocks.diagram import HilDiagram  # noqa: E402\n"
+    )
     out = _lint_imports(tmp_path)
     assert out.returncode != 0 and "BROKEN" in out.stdout, out.stdout
 
 
 def test_blocks_and_base_do_not_load_exudyn() -> None:
-    modules = [f"hil_blocks.{m.name}" for m in pkgutil.iter_modules(hil_blocks.__path__)]
-    modules += [f"rig_model.base.{m.name}" for m in pkgutil.iter_modules(rig_model.base.__path__)]
+    modules = [f"rollerrig.hil_blocks.{m.name}" for m in pkgutil.iter_modules(rollerrig.hil_blocks.__path__)]
+    modules += [
+        f"rollerrig.rig_model.base.{m.name}" for m in pkgutil.iter_modules(rollerrig.rig_model.base.__path__)
+    ]
     code = (
         "import importlib, sys\n"
         f"for m in {modules!r}: importlib.import_module(m)\n"
@@ -54,7 +58,13 @@ def test_blocks_and_base_do_not_load_exudyn() -> None:
 
 @pytest.mark.parametrize(
     "old_path",
-    ["rig_model.cli", "rig_model.hil_loop", "rig_model.results", "rig_model.scenario", "rig_model.scaling"],
+    [
+        "rollerrig.rig_model.cli",
+        "rollerrig.rig_model.hil_loop",
+        "rollerrig.rig_model.results",
+        "rollerrig.rig_model.scenario",
+        "rollerrig.rig_model.scaling",
+    ],
 )
 def test_the_deprecated_re_exports_are_gone(old_path: str) -> None:
     """Each public name has one home (docs/architecture.md); the old shims drew arrows up the layers."""
@@ -63,8 +73,9 @@ def test_the_deprecated_re_exports_are_gone(old_path: str) -> None:
 
 
 def test_the_rig_config_re_exports_no_base_name() -> None:
-    """rig_model.config exports the rig model's options only; the base names live in rig_model.base."""
-    import rig_model.config as rig_config
+    """rollerrig.rig_model.config exports the rig model's options only; the base names live in
+    rollerrig.rig_model.base."""
+    import rollerrig.rig_model.config as rig_config
 
     for name in rig_config.__all__:
-        assert getattr(rig_config, name).__module__ == "rig_model.config", name
+        assert getattr(rig_config, name).__module__ == "rollerrig.rig_model.config", name

@@ -3,7 +3,8 @@
 A fixed root bracket of the static equilibrium once stopped cones of conicity 0.1 and above
 ("f(a) and f(b) must have different signs"): such a cone touches the roller band away from its
 nominal rolling circle and presses it with more than its load at the nominal height, so its
-approach is negative. Now the brackets are searched (rig_model.exudyn_rig.equilibrium.bracketed_root).
+approach is negative. Now the brackets are searched
+(rollerrig.rig_model.exudyn_rig.equilibrium.bracketed_root).
 
 Checks, against references independent of the root-finding: the contact force at t = 0 sums to
 the weight plus the offset force computed from the config's masses alone (closed form) with the
@@ -18,10 +19,10 @@ import numpy as np
 import pytest
 import rig_probe
 
-from rig_model.base.vehicle import ProfileConfig
-from rig_model.config import load_rig_model
-from rig_model.exudyn_rig.equilibrium import NoStaticPoseError, bracketed_root
-from rig_model.exudyn_rig.model import RigModel
+from rollerrig.rig_model.base.vehicle import ProfileConfig
+from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.exudyn_rig.equilibrium import NoStaticPoseError, bracketed_root
+from rollerrig.rig_model.exudyn_rig.model import RigModel
 
 CONES = (0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4)  # conicity of wheel treads in service
 CROWNS = (0.15, 0.3, 0.6, 1.0, 3.0)  # crown radius [m, full scale]: a worn hollow tread to near-flat

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import ProfileConfig, load_vehicle
-from rig_model.profiles import (
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import ProfileConfig, load_vehicle
+from rollerrig.rig_model.profiles import (
     CircularCrown,
     Cone,
     Cylinder,

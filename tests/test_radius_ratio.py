@@ -15,14 +15,14 @@ import math
 import numpy as np
 import pytest
 
-from hil_blocks.diagram import HilConfig, HilDiagram
-from hil_blocks.multistate_filter import FilterInput
-from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
-from rig_model.base.config import ConfigError
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
+from rollerrig.hil_blocks.multistate_filter import FilterInput
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
 from rollerrig.metrics import check_acceptance, compute_metrics
+from rollerrig.rig_model.base.config import ConfigError
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
 from rollerrig.scenario import Scenario, load_scenario
 from rollerrig.simulation import HilSimulation
 
@@ -62,8 +62,8 @@ def test_3d_rig_radius_ratio_is_its_contact_geometry_and_starts_without_speed_er
     """The Exudyn rig's ratio is ``R_c / r_c`` of its centred contacts (the contact points' own
     heights above the roller axis and below the wheel axis), and a run starts with the estimate at
     the initial wheel speed (was -0.31 rad/s off with ``w_hat = -w_rm``)."""
-    from rig_model.exudyn_rig.equilibrium import wheelset_contact
-    from rig_model.exudyn_rig.model import RigModel
+    from rollerrig.rig_model.exudyn_rig.equilibrium import wheelset_contact
+    from rollerrig.rig_model.exudyn_rig.model import RigModel
 
     s = load_scenario("scenario2_imbalance_synchronous_smoke", ["disturbances.noise.enabled=false"])
     model = RigModel(s.rig_model_config())

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dashboard.session import SimulationSession
 from rollerrig.cli import main
+from rollerrig.dashboard.session import SimulationSession
 from rollerrig.metrics import compute_metrics
 from rollerrig.results import flatten
 from rollerrig.scenario import load_scenario

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rig_model.config import load_rig_model
-from rig_model.contact import (
+from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.contact import (
     DEFAULT_CONTACT_DAMPING,
     PAIRS,
     BodyMotion,
@@ -26,7 +26,7 @@ from rig_model.contact import (
     pair_wrench,
     wheel_frame_rotation,
 )
-from rig_model.profiles import Mirrored, build_profile
+from rollerrig.rig_model.profiles import Mirrored, build_profile
 
 CFG = load_rig_model()
 PHI = CFG.rig.scale.phi_L
@@ -41,7 +41,7 @@ N_STATES = 120
 
 
 def rig_contact(wheel: object = WHEEL, roller: object = ROLLER) -> RigContact:
-    """The rig's contact model as ``rig_model.exudyn_rig.parameters.rig_contact`` makes it."""
+    """The rig's contact model as ``rollerrig.rig_model.exudyn_rig.parameters.rig_contact`` makes it."""
     return RigContact(
         wheel_left=wheel,
         wheel_right=Mirrored(wheel),

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.base.config import ConfigError
-from rig_model.config import DisturbanceConfig
-from rig_model.virtual_rig import synthetic_imbalance
 from rollerrig.hardware import build_hardware
 from rollerrig.results import write_config
+from rollerrig.rig_model.base.config import ConfigError
+from rollerrig.rig_model.config import DisturbanceConfig
+from rollerrig.rig_model.virtual_rig import synthetic_imbalance
 from rollerrig.scenario import SCENARIO_DIR, load_scenario, parse_override
 
 PAPER = ("scenario1_hunting", "scenario2_imbalance_nofilter", "scenario2_imbalance_filter")

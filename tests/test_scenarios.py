@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.virtual_rig import synthetic_imbalance
 from rollerrig.metrics import check_acceptance, compute_metrics, run_criteria
 from rollerrig.results import write_results
+from rollerrig.rig_model.virtual_rig import synthetic_imbalance
 from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation
 

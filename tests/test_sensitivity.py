@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.base.config import ConfigError
-from rig_model.config import ParameterFactorsConfig
-from rig_model.exudyn_rig.parameters import BODY_NAMES, ELEMENT_NAMES, rig_contact, rig_parameters
 from rollerrig.campaign_store import RUNS_DIR, read_table
 from rollerrig.cli import main
+from rollerrig.rig_model.base.config import ConfigError
+from rollerrig.rig_model.config import ParameterFactorsConfig
+from rollerrig.rig_model.exudyn_rig.parameters import BODY_NAMES, ELEMENT_NAMES, rig_contact, rig_parameters
 from rollerrig.scenario import load_scenario
 from rollerrig.sensitivity import MorrisConfig, SobolConfig, analyze, design
 from rollerrig.sensitivity_report import campaign_indices

@@ -155,7 +155,8 @@ def test_contacts_carry_the_static_wheel_loads(implicit) -> None:
     vertical = sum(float(c["force"][2]) for c in contacts)
     # the weight (plus the rig's weight offset, default factor 1 / phi_L) of half carbody, bogie
     # and both wheelsets from the config masses and the scenario's drawn mass factors
-    # (rig_model.exudyn_rig.disturbances: 1 + std clip(n, -3, 3), n from default_rng(seed), bodies first)
+    # (rollerrig.rig_model.exudyn_rig.disturbances: 1 + std clip(n, -3, 3), n from default_rng(seed), bodies
+    # first)
     cfg, veh = sim.scenario.config, sim.scenario.vehicle
     phi = sim.scenario.rig.scale.phi_L
     unc = cfg.disturbances.uncertainty

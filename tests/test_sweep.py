@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig_model.base.config import ConfigError
 from rollerrig.cli import main
+from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import load_scenario
 from rollerrig.sweep import MAX_RUNS, SWEEP_DIR, load_sweep, resolve_sweep_path, run_id
 

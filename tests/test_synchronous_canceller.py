@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hil_blocks.multistate_filter import NO_BAND, FilterInput
-from hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
+from rollerrig.hil_blocks.multistate_filter import NO_BAND, FilterInput
+from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
 
 DT = 1e-3
 COMMANDED = 2000.0  # N m, full scale

@@ -8,10 +8,10 @@ import cmath
 import numpy as np
 import pytest
 
-from rig_model.base.rig import load_rig
-from rig_model.base.vehicle import load_vehicle
-from rig_model.config import SensorNoiseConfig
-from rig_model.virtual_rig import VirtualRigSet, VirtualRollerRig, VirtualRollerRigConfig
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.config import SensorNoiseConfig
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRig, VirtualRollerRigConfig
 
 
 @pytest.fixture(scope="module")

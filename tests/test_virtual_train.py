@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hil_blocks.virtual_train import DavisConfig, TrainInput, VirtualTrain, VirtualTrainConfig
-from rig_model.base.vehicle import load_vehicle
+from rollerrig.hil_blocks.virtual_train import DavisConfig, TrainInput, VirtualTrain, VirtualTrainConfig
+from rollerrig.rig_model.base.vehicle import load_vehicle
 
 G = 9.81
 NO_RESISTANCE = DavisConfig(enabled=False)

@@ -2,7 +2,7 @@
 repository (issue 14).
 
 ``python -m build --wheel`` from a copy of the source tree; the wheel must carry every shipped
-data file (``data/`` as the package ``rollerrig_data``) and no test or benchmark. A scratch venv
+data file (``data/`` as the package ``rollerrig.data``) and no test or benchmark. A scratch venv
 (``python -m venv``) gets the wheel with ``pip install`` (its dependencies from the package index,
 through pip's cache), then, from an empty scratch folder with the repository nowhere on the path:
 ``rollerrig list``, ``validate``, a short 2D run, ``init`` and a run of the working folder's copy
@@ -95,7 +95,7 @@ def test_wheel_in_a_fresh_venv_outside_the_repository(tmp_path: Path) -> None:
     here.mkdir()
 
     where = _run(
-        [str(venv / "bin" / "python"), "-c", "import rollerrig, rollerrig_data as d; print(d.__file__)"],
+        [str(venv / "bin" / "python"), "-c", "import rollerrig, rollerrig.data as d; print(d.__file__)"],
         here,
         env,
     )

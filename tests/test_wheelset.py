@@ -7,13 +7,13 @@ import math
 import pytest
 from scipy.optimize import brentq
 
-from hil_blocks.adhesion import AdhesionConfig
-from hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig, WheelsetInput
-from rig_model.base.vehicle import load_vehicle
+from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig, WheelsetInput
+from rollerrig.rig_model.base.vehicle import load_vehicle
 
 V = 69.0  # train speed [m/s], held constant here
 N = 110e3  # axle load [N]
-#: The default creep curve (hil_blocks.adhesion docstring), typed in: the checks below evaluate
+#: The default creep curve (rollerrig.hil_blocks.adhesion docstring), typed in: the checks below evaluate
 #: it here instead of calling AdhesionLaw
 MU_STATIC, MU_DYNAMIC, DELTA_PEAK, DELTA_DECAY = 0.05, 0.04, 0.01, 0.1
 

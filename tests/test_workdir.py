@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from rig_model.base.config import DATA_DIR
 from rollerrig.cli import main
+from rollerrig.rig_model.base.config import DATA_DIR
 from rollerrig.scenario import load_scenario
 from rollerrig.workdir import COPIED_FOLDERS, init_working_folder
 
@@ -240,7 +240,7 @@ def test_list_shows_shipped_and_local(work: Path, tmp_path: Path, monkeypatch, c
 
 
 def test_dashboard_picker_offers_the_working_folder(work: Path, tmp_path: Path) -> None:
-    from dashboard.scenario_state import scenario_files
+    from rollerrig.dashboard.scenario_state import scenario_files
 
     assert [p.name for p in scenario_files(work / "scenarios")] == sorted(
         p.name for p in (DATA_DIR / "scenarios").glob("*.toml")

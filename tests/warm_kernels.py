@@ -18,10 +18,10 @@ def warm() -> float:
     start = time.perf_counter()
     from contact_cases import CENTRED_Y, R_ROLLER, R_WHEEL, RIG, ROLLER, WHEEL
 
-    from rig_model.contact import BodyMotion, ContactDetector, RigContact, contact_wrench
-    from rig_model.contact.hertz import hertz_patch
-    from rig_model.contact.kalker import creep_coefficients
-    from rig_model.profiles import Mirrored
+    from rollerrig.rig_model.contact import BodyMotion, ContactDetector, RigContact, contact_wrench
+    from rollerrig.rig_model.contact.hertz import hertz_patch
+    from rollerrig.rig_model.contact.kalker import creep_coefficients
+    from rollerrig.rig_model.profiles import Mirrored
 
     det = ContactDetector(WHEEL, ROLLER)
     origin = np.array([0.0, CENTRED_Y, R_WHEEL + R_ROLLER - 2e-6])

@@ -20,11 +20,11 @@ from pydantic import BaseModel, ConfigDict, Field, Tag, ValidationError, model_v
 
 
 def _shipped_data_dir() -> Path:
-    """The folder of the package ``rollerrig_data`` (the repository's ``data/``, installed as
+    """The folder of the package ``rollerrig.data`` (the repository's ``data/``, installed as
     package data by the wheel and mapped by an editable install; ``pyproject.toml``)."""
-    folder = files("rollerrig_data")
+    folder = files("rollerrig.data")
     if not isinstance(folder, Path):
-        raise RuntimeError(f"rollerrig_data is not a folder on disk ({folder!r}): install rollerrig unzipped")
+        raise RuntimeError(f"rollerrig.data is not a folder on disk ({folder!r}): install rollerrig unzipped")
     return folder.resolve()
 
 

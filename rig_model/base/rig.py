@@ -7,9 +7,9 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from rig_model.base.config import PositiveFloat, StrictModel, load_toml, resolve_data_path
-from rig_model.base.scaling import Scaling
-from rig_model.base.vehicle import ProfileConfig, resolve_profile
+from rollerrig.rig_model.base.config import PositiveFloat, StrictModel, load_toml, resolve_data_path
+from rollerrig.rig_model.base.scaling import Scaling
+from rollerrig.rig_model.base.vehicle import ProfileConfig, resolve_profile
 
 
 class ScaleConfig(StrictModel):
@@ -64,7 +64,7 @@ class RigConfig(StrictModel):
 def load_rig(path: str | Path) -> RigConfig:
     """A rig file (absolute, or a shipped name such as ``rigs/mdm_1to5.toml``), its roller
     profile file resolved relative to the rig file, then the shipped data
-    (:func:`rig_model.base.vehicle.resolve_profile`)."""
+    (:func:`rollerrig.rig_model.base.vehicle.resolve_profile`)."""
     file = resolve_data_path(path)
     rig = load_toml(file, RigConfig)
     profile = resolve_profile(rig.roller.profile, file, "roller.profile")

@@ -11,7 +11,7 @@ from typing import Literal
 
 from pydantic import model_validator
 
-from rig_model.base.config import (
+from rollerrig.rig_model.base.config import (
     NonNegativeFloat,
     PositiveFloat,
     StrictModel,

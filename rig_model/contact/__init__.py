@@ -2,22 +2,22 @@
 
 The paper's semi-analytic contact model (section 2.2), in the order a contact is computed:
 
-* :mod:`rig_model.contact.detection`: contact points between two surfaces of revolution, eqs
+* :mod:`rollerrig.rig_model.contact.detection`: contact points between two surfaces of revolution, eqs
   (1)-(12) (:func:`detect_contacts`, :class:`ContactDetector`, :class:`ContactPoint`);
-* :mod:`rig_model.contact.hertz`: the normal problem, Hertz's ellipse and stiffness (eq (13));
-* :mod:`rig_model.contact.kalker`: Kalker's linear creep coefficients (eq (14));
-* :mod:`rig_model.contact.forces`: creepages, creep forces and their Shen-Hedrick-Elkins
+* :mod:`rollerrig.rig_model.contact.hertz`: the normal problem, Hertz's ellipse and stiffness (eq (13));
+* :mod:`rollerrig.rig_model.contact.kalker`: Kalker's linear creep coefficients (eq (14));
+* :mod:`rollerrig.rig_model.contact.forces`: creepages, creep forces and their Shen-Hedrick-Elkins
   saturation, the wrench of a contact and of a pair (eq (15); :func:`contact_wrench`,
   :func:`pair_wrench`, :class:`BodyMotion`);
-* :mod:`rig_model.contact.rig_pairs`: the rig's four wheel-roller pairs in one call
+* :mod:`rollerrig.rig_model.contact.rig_pairs`: the rig's four wheel-roller pairs in one call
   (:class:`RigContact`);
-* :mod:`rig_model.contact.kernels`: the maths of all of the above, once, compiled (numba).
+* :mod:`rollerrig.rig_model.contact.kernels`: the maths of all of the above, once, compiled (numba).
 
 This package is the home of the detection, force and pair names (import them from
-``rig_model.contact``); the Hertz and Kalker functions and tables live in their modules.
+``rollerrig.rig_model.contact``); the Hertz and Kalker functions and tables live in their modules.
 """
 
-from rig_model.contact.detection import (
+from rollerrig.rig_model.contact.detection import (
     DEFAULT_GRID_STEP,
     ROLLER_TABLE_POINTS,
     ContactDetector,
@@ -27,7 +27,7 @@ from rig_model.contact.detection import (
     contact_detector,
     detect_contacts,
 )
-from rig_model.contact.forces import (
+from rollerrig.rig_model.contact.forces import (
     DEFAULT_CONTACT_DAMPING,
     DEFAULT_MIN_ROLLING_SPEED,
     BodyMotion,
@@ -37,7 +37,7 @@ from rig_model.contact.forces import (
     pair_wrench,
     she_saturation,
 )
-from rig_model.contact.rig_pairs import (
+from rollerrig.rig_model.contact.rig_pairs import (
     INITIAL_CONTACT_CAPACITY,
     PAIR_NAMES,
     PAIRS,

@@ -62,13 +62,13 @@ of the original conditions; roots closer than ``kernels.detection.MERGE_DISTANCE
 ratios of eqs (10)-(12) are gone); a sampled sign change without a root (a jump) converges to a
 point with ``|F|`` large and is rejected.
 
-Implementation: the detection runs in the compiled kernels of :mod:`rig_model.contact.kernels`
+Implementation: the detection runs in the compiled kernels of :mod:`rollerrig.rig_model.contact.kernels`
 (the one implementation of these maths, tolerances included); this module prepares what does
 not depend on the pose (the wheel grid, the roller pieces and their inverse tables, the packed
 profiles) once per profile pair and turns the kernel's rows into :class:`ContactPoint` objects.
-Any :class:`rig_model.profiles.Profile` works: analytic and tabulated profiles give their exact
+Any :class:`rollerrig.rig_model.profiles.Profile` works: analytic and tabulated profiles give their exact
 data to the kernels, other subclasses are tabulated into a fine spline
-(:meth:`rig_model.profiles.Profile.kernel_data`).
+(:meth:`rollerrig.rig_model.profiles.Profile.kernel_data`).
 
 Curvature sign convention: positive = convex (a cylinder of radius ``R`` has ``1/R`` in the
 rolling direction); ``curvature_*`` = (rolling-direction curvature ``1/(w sqrt(1+w'^2))``,
@@ -85,8 +85,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from rig_model.contact.kernels import detection as detection_kernel
-from rig_model.profiles import Profile
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
+from rollerrig.rig_model.profiles import Profile
 
 #: Default spacing [m] of the wheel grid on which F is sampled (scaled rig: 260 points on S1002).
 DEFAULT_GRID_STEP = 1e-4
@@ -270,7 +270,8 @@ def _sorted_points(rows: np.ndarray) -> list[ContactPoint]:
 
 
 def _contact_point(row: np.ndarray) -> ContactPoint:
-    """The :class:`ContactPoint` of one row of :func:`rig_model.contact.kernels.detection.detect`."""
+    """The :class:`ContactPoint` of one row of
+    :func:`rollerrig.rig_model.contact.kernels.detection.detect`."""
     k = detection_kernel
     v = row.tolist()
     # the object ContactPoint(...) makes (a frozen dataclass without __post_init__), filled in

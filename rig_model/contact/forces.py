@@ -1,16 +1,16 @@
 """Wheel-roller contact forces (paper section 3.1.2, eqs. (13)-(15)).
 
-For one contact point found by :func:`rig_model.contact.detect_contacts`:
+For one contact point found by :func:`rollerrig.rig_model.contact.detect_contacts`:
 
 1. Normal problem, Hertz (eq. (13)): ``N = k_h |p_n|^(3/2) - k_v v_n``, ``N >= 0``, with ``k_h`` and
-   the semi-axes ``a`` (rolling) and ``b`` (lateral) from :mod:`rig_model.contact.hertz`.
+   the semi-axes ``a`` (rolling) and ``b`` (lateral) from :mod:`rollerrig.rig_model.contact.hertz`.
 2. Creepages from the rigid-body velocities of wheel and roller at the contact point ``P`` (mid
    point of ``p_wheel`` and ``p_roller``)::
 
        dv = v_wheel(P) - v_roller(P),   V = max((|v_wheel(P).t_long| + |v_roller(P).t_long|) / 2, V_min)
        xi = dv.t_long / V,   eta = dv.t_lat / V,   phi = (omega_wheel - omega_roller).n / V  [1/m]
 
-3. Kalker's linear theory (eq. (14), coefficients from :mod:`rig_model.contact.kalker`)::
+3. Kalker's linear theory (eq. (14), coefficients from :mod:`rollerrig.rig_model.contact.kalker`)::
 
        Tx* = -f11 xi,   Ty* = -f22 eta - s f23 phi,   M_sp* = s f23 eta - f33 phi
 
@@ -29,7 +29,7 @@ For one contact point found by :func:`rig_model.contact.detect_contacts`:
 The force on the wheel is ``F = N n + Tx t_long + Ty t_lat`` (roller frame), applied at ``P`` with
 the spin moment ``M_sp n``; the roller receives ``-F`` and ``-M_sp n`` at the same point.
 
-The maths is the compiled :func:`rig_model.contact.kernels.forces.wrench` (the one implementation);
+The maths is the compiled :func:`rollerrig.rig_model.contact.kernels.forces.wrench` (the one implementation);
 this module checks the parameters, turns a kernel status into a ValueError naming the bad input
 and builds the :class:`ContactWrench`. Timings: ``benchmarks/contact.py``.
 """
@@ -43,19 +43,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rig_model.base.rig import MaterialConfig
-from rig_model.contact.hertz import (
+from rollerrig.rig_model.base.rig import MaterialConfig
+from rollerrig.rig_model.contact.hertz import (
     HERTZ_TABLE,
     MIN_CURVATURE_RATIO,
     check_curvature_sums,
     curvature_sums,
     effective_modulus,
 )
-from rig_model.contact.kalker import KALKER_TABLE
-from rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.contact.kalker import KALKER_TABLE
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
 
 if TYPE_CHECKING:
-    from rig_model.contact import ContactPoint
+    from rollerrig.rig_model.contact import ContactPoint
 
 #: Default contact damping k_v [N s/m] of eq. (13) for the 1:5 rig. The paper gives no value.
 #: Derivation: at the scaled static wheel load (~90-450 N) the linearised Hertz stiffness
@@ -69,7 +69,7 @@ DEFAULT_CONTACT_DAMPING = 5.0e3
 #: velocity" of the creepage computation). Below V_min the creep force acts as a viscous friction
 #: f11 / V_min that saturates at mu N, instead of f11 / V, which grows without bound as the
 #: rig slows down. Why 4 m/s (scaled): the solver treats the contact loads as known loads of the
-#: Newton iterate (``rig_model.exudyn_rig.model``), a fixed point that converges only while
+#: Newton iterate (``rollerrig.rig_model.exudyn_rig.model``), a fixed point that converges only while
 #: f11 dt / (V m) stays small. Measured at the implicit step 2e-4 s (free rolling, 0.2 s,
 #: docs/braking.md): 3.2 / 4.5 / 8.6 evaluations per step and 1001 / 1001 / 1013 steps at 150 /
 #: 50 / 30 rad/s (13.8 / 4.6 / 2.8 m/s), 29386 steps (adaptive step cuts, RTF 66) at 1 rad/s with
@@ -125,7 +125,7 @@ class ContactWrench:
 
     @classmethod
     def from_row(cls, row: np.ndarray) -> ContactWrench:
-        """The wrench of one :func:`rig_model.contact.kernels.forces.wrench` output row."""
+        """The wrench of one :func:`rollerrig.rig_model.contact.kernels.forces.wrench` output row."""
         v = row.tolist()
         return cls(row[0:3], row[3:6], row[6:9], *v[9:18], row[18:21])
 

@@ -20,11 +20,11 @@ Closed form (Kalker 1990 App. E, CONTACT ``hzcalc3d``): with ``g = minor/major``
 
 The major axis lies along the direction of the smaller curvature. ``a`` is always the semi-axis
 along the rolling direction ``x`` and ``b`` the lateral one, so ``a / b`` may be above or below 1
-and enters Kalker's table directly (:mod:`rig_model.contact.kalker`).
+and enters Kalker's table directly (:mod:`rollerrig.rig_model.contact.kalker`).
 
 Speed: the shape relations ``m_h, n_h, kappa`` of the curvature ratio are root-found once at import
 on a uniform grid in ``ln(min(A,B)/max(A,B))`` and stored as a cubic spline (:data:`HERTZ_TABLE`,
-evaluated by the compiled kernels of :mod:`rig_model.contact.kernels`). The spline reproduces the
+evaluated by the compiled kernels of :mod:`rollerrig.rig_model.contact.kernels`). The spline reproduces the
 direct root-find to better than 1e-9 relative
 (``tests/test_hertz.py`` checks < 1e-8 at random ratios), so no root-finding happens per call.
 """
@@ -39,7 +39,7 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipkm1
 
-from rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
 
 #: Smallest accepted curvature ratio min(A,B)/max(A,B); below it the contact is practically a
 #: line contact (g = b/a ~ 3e-4) and the Hertz point-contact solution does not apply.
@@ -151,7 +151,7 @@ def _build_spline() -> tuple[float, float, list[tuple[float, ...]]]:
 _T0, _INV_H, _COEFFS = _build_spline()
 
 #: The spline as the flat table of the compiled kernels: ``[t0, 1/h, h, n, 12 n coefficients]``
-#: (``rig_model.force_kernel.hertz_log_shape``).
+#: (``rollerrig.rig_model.force_kernel.hertz_log_shape``).
 HERTZ_TABLE = np.ascontiguousarray(
     np.concatenate([[_T0, _INV_H, 1.0 / _INV_H, float(len(_COEFFS))], np.asarray(_COEFFS).ravel()])
 )

@@ -17,7 +17,7 @@ Dimensional coefficients with ``c = sqrt(a b)`` and shear modulus ``G``::
     f11 = G c^2 C11,  f22 = G c^2 C22,  f23 = G c^3 C23,  f33 = G c^4 C33
 
 The table is read once at import into :data:`KALKER_TABLE`; the interpolation is the compiled
-:func:`rig_model.contact.kernels.forces.kalker_coefficients`.
+:func:`rollerrig.rig_model.contact.kernels.forces.kalker_coefficients`.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_model.base.config import DATA_DIR
-from rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.base.config import DATA_DIR
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
 
 KALKER_TABLE_FILE = DATA_DIR / "contact" / "kalker_coefficients.csv"
 
@@ -68,7 +68,7 @@ def _read_table(path: Path) -> tuple[tuple[tuple[float, ...], ...], tuple[tuple[
 _HALF_A_LT_B, _HALF_A_GT_B = _read_table(KALKER_TABLE_FILE)
 
 #: The two halves as the flat table of the compiled kernels (a <= b, then a >= b at offset
-#: ``force_kernel.KALKER_HALF``; ``rig_model.force_kernel.kalker_coefficients``).
+#: ``force_kernel.KALKER_HALF``; ``rollerrig.rig_model.force_kernel.kalker_coefficients``).
 KALKER_TABLE = np.ascontiguousarray(np.asarray((_HALF_A_LT_B, _HALF_A_GT_B), dtype=float).ravel())
 
 

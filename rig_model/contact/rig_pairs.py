@@ -3,7 +3,7 @@
 Glue between the rig's body states and the contact model: for each wheel the frames of the
 detection (eqs (1)-(2)) and the motions of the force model, the contacts and their wrenches,
 summed per wheelset (about the axle centre) and per roller (about its axis). All of it runs in
-one compiled call, :func:`rig_model.contact.kernels.pairs.rig_pairs`; this module packs its constant
+one compiled call, :func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`; this module packs its constant
 data once and gives the result a Python face. No Exudyn here: plain numpy in, numpy out.
 
 Frames (global: x forward, y left, z up; the roller frames are parallel to it):
@@ -16,7 +16,7 @@ Frames (global: x forward, y left, z up; the roller frames are parallel to it):
   parametrises the lower half of the wheel in this frame (:func:`wheel_frame_rotation`).
 
 The rig is mirror-symmetric about ``y = 0``: the right wheel and the right running band use the
-mirror images (``rig_model.profiles.Mirrored``) of the left ones. Timings: ``benchmarks/rig.py``.
+mirror images (``rollerrig.rig_model.profiles.Mirrored``) of the left ones. Timings: ``benchmarks/rig.py``.
 """
 
 from __future__ import annotations
@@ -27,16 +27,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rig_model.base.rig import MaterialConfig
-from rig_model.contact import ContactDetector
-from rig_model.contact.forces import DEFAULT_MIN_ROLLING_SPEED, ContactWrench, PairWrench
-from rig_model.contact.hertz import HERTZ_TABLE, MIN_CURVATURE_RATIO, effective_modulus
-from rig_model.contact.kalker import KALKER_TABLE
-from rig_model.contact.kernels import detection as detection_kernel
-from rig_model.contact.kernels import forces as force_kernel
-from rig_model.contact.kernels import pairs as pairs_kernel
-from rig_model.out_of_round import N_GEOMETRY, max_deviation_sum
-from rig_model.profiles import Profile
+from rollerrig.rig_model.base.rig import MaterialConfig
+from rollerrig.rig_model.contact import ContactDetector
+from rollerrig.rig_model.contact.forces import DEFAULT_MIN_ROLLING_SPEED, ContactWrench, PairWrench
+from rollerrig.rig_model.contact.hertz import HERTZ_TABLE, MIN_CURVATURE_RATIO, effective_modulus
+from rollerrig.rig_model.contact.kalker import KALKER_TABLE
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
+from rollerrig.rig_model.out_of_round import N_GEOMETRY, max_deviation_sum
+from rollerrig.rig_model.profiles import Profile
 
 #: pair order used everywhere: (wheelset index, side) with side +1 = left (+y)
 PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (0, -1), (1, 1), (1, -1))
@@ -68,7 +68,7 @@ class RigContactResult:
     An evaluation gives instead of ``pairs`` its flat arrays (:meth:`from_arrays`):
     ``pair_loads`` (4, 9) the force on the wheel, the moment on the wheel and the moment on the
     roller of each pair (columns ``contact_kernel.PAIR_*``), ``contact_count`` (4,) and
-    ``contact_values`` (4, capacity, ``rig_model.contact.kernels.forces.N_WRENCH_OUT``) the rows of
+    ``contact_values`` (4, capacity, ``rollerrig.rig_model.contact.kernels.forces.N_WRENCH_OUT``) the rows of
     ``kernels.forces.wrench`` by ``y_w`` (normal and tangential forces, creepages, point, ...);
     ``pairs`` is then built from them on first access. The arrays are None for a result made
     from ``pairs``. Read-only by convention (as the frozen dataclass it replaces).
@@ -110,9 +110,9 @@ class RigContactResult:
         contact_count: np.ndarray,
         contact_values: np.ndarray,
     ) -> RigContactResult:
-        """Result of an evaluation: ``body`` (2, 10) as ``rig_model.contact.kernels.pairs.rig_pairs`` fills it
-        (per row the wheelset force and moment, the roller force and torque) and the per-pair
-        and per-contact arrays (class docstring)."""
+        """Result of an evaluation: ``body`` (2, 10) as
+        ``rollerrig.rig_model.contact.kernels.pairs.rig_pairs`` fills it (per row the wheelset force and
+        moment, the roller force and torque) and the per-pair and per-contact arrays (class docstring)."""
         result = cls(body[:, 0:3], body[:, 3:6], body[:, 9], body[:, 6:9], ())
         result.pair_loads = pair_loads
         result.contact_count = contact_count
@@ -171,16 +171,16 @@ class RigContact:
     """Evaluates the four wheel-roller pairs for given body states.
 
     Parameters: the left and right wheel profiles and the left and right roller band profiles
-    (:mod:`rig_model.profiles`), the material, friction ``mu``, contact damping [N s/m],
+    (:mod:`rollerrig.rig_model.profiles`), the material, friction ``mu``, contact damping [N s/m],
     ``wheel_half_spacing`` s [m], ``band_half_spacing`` [m] and ``roller_axes`` (2, 3): the point
-    of each roller axis at y = 0 [m], ``out_of_round`` (4, ``rig_model.out_of_round.N_GEOMETRY``)
+    of each roller axis at y = 0 [m], ``out_of_round`` (4, ``rollerrig.rig_model.out_of_round.N_GEOMETRY``)
     the packed out-of-round front and rear wheelset and roller
-    (:func:`rig_model.out_of_round.pack_rotors`; None or no rows: all round, the contact as
+    (:func:`rollerrig.rig_model.out_of_round.pack_rotors`; None or no rows: all round, the contact as
     without the feature, bit for bit). Out of round, the detection also returns the points whose
     nominal gap is below the largest positive deviation sum of a pair (the deviated surfaces may
     touch there; a gap after the deviation gives no force, but counts in ``contact_count``).
     ``min_rolling_speed`` V_min [m/s] floors the rolling speed of the creepages
-    (:data:`rig_model.contact.forces.DEFAULT_MIN_ROLLING_SPEED`). ``calls`` and ``seconds``
+    (:data:`rollerrig.rig_model.contact.forces.DEFAULT_MIN_ROLLING_SPEED`). ``calls`` and ``seconds``
     accumulate the number of evaluations and the wall time spent in the contact model (for
     benchmarks).
     """
@@ -286,6 +286,6 @@ class RigContact:
                     raise ValueError(f"RigContact.evaluate: {name} must be finite, got {a.tolist()}")
             raise ValueError(
                 "RigContact.evaluate: a contact lies outside the force model (curvature sums not "
-                "positive or a near line contact, rig_model.contact.hertz.check_curvature_sums)"
+                "positive or a near line contact, rollerrig.rig_model.contact.hertz.check_curvature_sums)"
             )
         return RigContactResult.from_arrays(body, pair_loads, count, values)

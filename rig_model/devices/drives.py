@@ -30,8 +30,8 @@ import math
 from collections import deque
 from collections.abc import Sequence
 
-from rig_model.base.rig import RigConfig
-from rig_model.config import DevicesConfig, DriveConfig
+from rollerrig.rig_model.base.rig import RigConfig
+from rollerrig.rig_model.config import DevicesConfig, DriveConfig
 
 
 class Drive:

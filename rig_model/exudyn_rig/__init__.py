@@ -7,9 +7,9 @@
 * :mod:`.equilibrium`: the static equilibrium the rig starts from (no Exudyn);
 * :mod:`.builder`: the Exudyn system: bodies, suspensions, joints, loads;
 * :mod:`.kernel`: one compiled evaluation of the rig per solver stage (contacts, loads, supports);
-* :mod:`.model`: :class:`~rig_model.exudyn_rig.model.RigModel`, the rig behind its ports
+* :mod:`.model`: :class:`~rollerrig.rig_model.exudyn_rig.model.RigModel`, the rig behind its ports
   (``measure``, ``apply``, ``advance``).
 
-Each name's home is its module (``from rig_model.exudyn_rig.model import RigModel``): importing
+Each name's home is its module (``from rollerrig.rig_model.exudyn_rig.model import RigModel``): importing
 the package does not import Exudyn.
 """

@@ -1,16 +1,16 @@
 """The Exudyn system of the scaled MDM rig, built top to bottom (paper 3.1.1, Fig. 4).
 
 Container, ground, bodies, rollers, suspensions, rig restraint, loads, step hooks, assemble; then
-the solver settings. Six bodies, scaled SI values (:mod:`rig_model.exudyn_rig.parameters`) in their static
-equilibrium (:mod:`rig_model.exudyn_rig.equilibrium`):
+the solver settings. Six bodies, scaled SI values (:mod:`rollerrig.rig_model.exudyn_rig.parameters`) in their
+static equilibrium (:mod:`rollerrig.rig_model.exudyn_rig.equilibrium`):
 
 * half carbody, bogie frame, front and rear wheelset: ``mbs.CreateRigidBody`` with
   rotation-vector (Lie group) nodes, so implicit and explicit solvers both work; the wheelsets
   carry their dynamic imbalance as a centre-of-mass offset and products of inertia
-  (:func:`rig_model.exudyn_rig.disturbances.wheelset_imbalance_inertia`);
+  (:func:`rollerrig.rig_model.exudyn_rig.disturbances.wheelset_imbalance_inertia`);
 * front and rear roller: one rotational coordinate each (``Node1D`` + ``ObjectRotationalMass1D``
   + ``LoadCoordinate``). Explicit solvers reject joints; a roller's axis is fixed, so its
-  support reaction follows from its contact forces and its imbalance (:mod:`rig_model.sensors`).
+  support reaction follows from its contact forces and its imbalance (:mod:`rollerrig.rig_model.sensors`).
 
 Force elements (spring-dampers, explicit solvers reject joints): the primary suspension, one
 ``CreateCartesianSpringDamper`` per axlebox; the secondary, one per bogie side, plus one
@@ -36,11 +36,11 @@ import numpy as np
 from exudyn.itemInterface import LoadCoordinate, MarkerNodeCoordinate, Node1D, ObjectRotationalMass1D
 from exudyn.utilities import RigidBodyInertia
 
-from rig_model.config import RigModelConfig, SolverConfig
-from rig_model.exudyn_rig import kernel as rig_kernel
-from rig_model.exudyn_rig.disturbances import wheelset_imbalance_inertia
-from rig_model.exudyn_rig.equilibrium import Equilibrium
-from rig_model.exudyn_rig.parameters import ROLLER_NAMES, WHEELSET_NAMES, RigParameters
+from rollerrig.rig_model.config import RigModelConfig, SolverConfig
+from rollerrig.rig_model.exudyn_rig import kernel as rig_kernel
+from rollerrig.rig_model.exudyn_rig.disturbances import wheelset_imbalance_inertia
+from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium
+from rollerrig.rig_model.exudyn_rig.parameters import ROLLER_NAMES, WHEELSET_NAMES, RigParameters
 
 SOLVERS = {
     "implicit": exu.DynamicSolverType.GeneralizedAlpha,
@@ -61,12 +61,12 @@ class RigLoadFunctions(NamedTuple):
 
 
 def view_load_functions(evaluate: Callable[[], None], loads: np.ndarray, fused: bool) -> RigLoadFunctions:
-    """The seven load functions over one buffer ``loads`` (layout of :mod:`rig_model.exudyn_rig.kernel`:
-    ``LOAD_FORCE``, ``LOAD_TORQUE``, ``LOAD_BOGIE``, ``LOAD_ROLLER``) that ``evaluate()`` fills
-    for the configuration Exudyn evaluates. ``fused``: the first load Exudyn evaluates, the
-    front wheelset's force, calls ``evaluate`` and the six others return their views without any
-    work (Exudyn evaluates the loads in creation order in every solver, ENGINE_NOTES). Not fused
-    (numerical load Jacobians: Exudyn perturbs the state between loads): every load calls
+    """The seven load functions over one buffer ``loads`` (layout of
+    :mod:`rollerrig.rig_model.exudyn_rig.kernel`: ``LOAD_FORCE``, ``LOAD_TORQUE``, ``LOAD_BOGIE``,
+    ``LOAD_ROLLER``) that ``evaluate()`` fills for the configuration Exudyn evaluates. ``fused``: the first
+    load Exudyn evaluates, the front wheelset's force, calls ``evaluate`` and the six others return their
+    views without any work (Exudyn evaluates the loads in creation order in every solver, ENGINE_NOTES). Not
+    fused (numerical load Jacobians: Exudyn perturbs the state between loads): every load calls
     ``evaluate``, which must then skip a state it has already evaluated."""
     k = rig_kernel
     starts = (k.LOAD_FORCE[0], k.LOAD_FORCE[1], k.LOAD_TORQUE[0], k.LOAD_TORQUE[1], k.LOAD_BOGIE)
@@ -98,7 +98,8 @@ def view_load_functions(evaluate: Callable[[], None], loads: np.ndarray, fused: 
 
 
 class RigLoads(Protocol):
-    """The Python side of the system's loads and step hooks (:class:`rig_model.exudyn_rig.model.RigModel`)."""
+    """The Python side of the system's loads and step hooks
+    (:class:`rollerrig.rig_model.exudyn_rig.model.RigModel`)."""
 
     def load_functions(self) -> RigLoadFunctions: ...
 
@@ -282,7 +283,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
 
 def solver_settings(cfg: SolverConfig) -> exu.SimulationSettings:
     """Exudyn's settings for ``cfg``: no file output, the step and tolerances, Newton for the
-    implicit solver, step control for DOPRI5 (:class:`rig_model.config.SolverConfig`)."""
+    implicit solver, step control for DOPRI5 (:class:`rollerrig.rig_model.config.SolverConfig`)."""
     s = exu.SimulationSettings()
     s.solution.file.write = False
     s.solution.sensors.active = False

@@ -1,7 +1,7 @@
 """Simulated disturbances of the scaled rig (paper section 3.1.3).
 
 * Bogie longitudinal offset and lateral offset ``Gy(t0)``: initial displacement of the bogie
-  frame and both wheelsets relative to the rollers (applied by :mod:`rig_model.exudyn_rig.model`).
+  frame and both wheelsets relative to the rollers (applied by :mod:`rollerrig.rig_model.exudyn_rig.model`).
 * Dynamic imbalance of each wheelset and each roller: two eccentric masses, one per wheel
   (running-band) plane, each given as unbalance ``U = m e`` [kg m] and angular position. For a
   wheelset (a free rigid body) they become a centre-of-mass offset and products of inertia of
@@ -12,8 +12,9 @@
   ``A(t) ~ m r omega^2`` of the paper's ``C_D(t)``.
 * Parameter uncertainty: seeded relative perturbations of masses, stiffnesses and dampings
   (:class:`ParameterFactors`).
-* Measurement noise: :mod:`rig_model.sensors` (seeded), applied by :class:`rig_model.sensors.Sensors`.
-* The 2D virtual rig's stand-in for the imbalance: :mod:`rig_model.virtual_rig`.
+* Measurement noise: :mod:`rollerrig.rig_model.sensors` (seeded), applied by
+  :class:`rollerrig.rig_model.sensors.Sensors`.
+* The 2D virtual rig's stand-in for the imbalance: :mod:`rollerrig.rig_model.virtual_rig`.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig_model.config import ImbalanceConfig, UncertaintyConfig
+from rollerrig.rig_model.config import ImbalanceConfig, UncertaintyConfig
 
 
 def _unbalance_vectors(imbalance: ImbalanceConfig, half_spacing: float) -> np.ndarray:
@@ -105,7 +106,7 @@ DIRECTIONS = ("x", "y", "z")
 @dataclass(frozen=True)
 class ParameterFactors:
     """Multiplicative factors of the parameter uncertainty: drawn from the seed, times the
-    explicit factors of the config (:class:`rig_model.config.ParameterFactorsConfig`).
+    explicit factors of the config (:class:`rollerrig.rig_model.config.ParameterFactorsConfig`).
 
     ``mass`` / ``inertia``: per body name (half_carbody, bogie, wheelset_front, wheelset_rear),
     on the mass and on the three principal inertias; ``stiffness`` / ``damping``: per suspension

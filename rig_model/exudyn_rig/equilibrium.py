@@ -9,8 +9,8 @@ UIC60 at 150 rad/s, and its controller answered it with a 0.2 s torque transient
 
 1. the contact approach of each wheelset is root-found (Brent) so that the vertical contact
    force carries the wheelset's load (its share of half carbody and bogie plus its own
-   weight and offset force, :meth:`rig_model.exudyn_rig.parameters.RigParameters.vertical_load`); the
-   roller speed is matched to the contact radii (three fixed-point passes);
+   weight and offset force, :meth:`rollerrig.rig_model.exudyn_rig.parameters.RigParameters.vertical_load`);
+   the roller speed is matched to the contact radii (three fixed-point passes);
 2. the bodies sit at their nominal heights minus the approach (wheelsets) or the mean approach
    (bogie, half carbody); every suspension spring carries its static load in that
    configuration (:class:`SpringState`);
@@ -25,7 +25,7 @@ touches the roller depends on its shape (a cone of conicity 0.1 already presses 
 more than its load at the nominal height, its approach is negative). A pose that no bracket
 within the geometry's bounds holds raises :class:`NoStaticPoseError`, saying which search failed.
 
-Everything here needs the contact model only (:class:`rig_model.contact.RigContact`), not
+Everything here needs the contact model only (:class:`rollerrig.rig_model.contact.RigContact`), not
 Exudyn, so it is testable on its own.
 """
 
@@ -38,10 +38,10 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.optimize.elementwise import bracket_root
 
-from rig_model.config import DisturbanceConfig
-from rig_model.contact import PAIRS, RigContact, RigContactResult
-from rig_model.exudyn_rig.kinematics import rotation_matrix
-from rig_model.exudyn_rig.parameters import WHEELSET_NAMES, RigParameters
+from rollerrig.rig_model.config import DisturbanceConfig
+from rollerrig.rig_model.contact import PAIRS, RigContact, RigContactResult
+from rollerrig.rig_model.exudyn_rig.kinematics import rotation_matrix
+from rollerrig.rig_model.exudyn_rig.parameters import WHEELSET_NAMES, RigParameters
 
 
 class NoStaticPoseError(ValueError):

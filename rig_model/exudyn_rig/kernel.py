@@ -4,19 +4,20 @@
 gives everything the loads, the sensors and the truth need: the wheelset poses and motions (the
 rotation matrix of each rotation-vector node by Rodrigues' formula, the convention of Exudyn's
 RotVecLG node; ``q_t`` of the rotational part is the local angular velocity), the four
-wheel-roller pairs (:func:`rig_model.contact.kernels.pairs.rig_pairs`), the seven load vectors of the
-model (contact force and torque plus the bogie motor torque on each wheelset, the motor's
+wheel-roller pairs (:func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`), the seven load vectors of
+the model (contact force and torque plus the bogie motor torque on each wheelset, the motor's
 reaction on the bogie, each roller's coordinate load: contact torque, motor torque and the
 gravity torque of its eccentric masses) and the support reaction of each roller
-(:func:`rig_model.sensors.support_reaction`: ``m_e a_e - F_contact - m g``).
+(:func:`rollerrig.rig_model.sensors.support_reaction`: ``m_e a_e - F_contact - m g``).
 
-Layout of the small arrays (the model packs them once, :class:`rig_model.exudyn_rig.model.RigModel`):
+Layout of the small arrays (the model packs them once,
+:class:`rollerrig.rig_model.exudyn_rig.model.RigModel`):
 
 * ``index`` int64: first ODE2 coordinate of the front and the rear wheelset node, then of the
   front and the rear roller coordinate;
 * ``rig`` float64: ``ws_ref`` (2 x 3, the wheelsets' reference positions), roller inertia,
   gravity, roller weight (z component, negative), then per roller the total unbalance
-  ``(U_x, U_z)`` [kg m] at angle 0 (:class:`rig_model.exudyn_rig.disturbances.RollerImbalance`);
+  ``(U_x, U_z)`` [kg m] at angle 0 (:class:`rollerrig.rig_model.exudyn_rig.disturbances.RollerImbalance`);
 * ``torques``: bogie motor torque front, rear (about each axle), roller torque front, rear
   (about +y) [N m, scaled];
 * ``state`` out (2, 14): per wheelset position (3), velocity (3), global angular velocity (3),
@@ -39,11 +40,11 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from rig_model import kernel_cache, out_of_round, profiles
-from rig_model.contact.kernels import detection as detection_kernel
-from rig_model.contact.kernels import forces as force_kernel
-from rig_model.contact.kernels import out_of_round as out_of_round_kernel
-from rig_model.contact.kernels import pairs as pairs_kernel
+from rollerrig.rig_model import kernel_cache, out_of_round, profiles
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.contact.kernels import out_of_round as out_of_round_kernel
+from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
 N_LOADS = 17
@@ -97,10 +98,11 @@ def rig_evaluate(
 ) -> int:  # fmt: skip
     """State, contact (when ``compute_contact``; otherwise the contact outputs of the previous
     call are kept, for the same state), loads and support reactions (module docstring).
-    ``contact`` is the tuple of the constant arguments of :func:`rig_model.contact.kernels.pairs.rig_pairs`
-    (profiles, grids, pieces, gap bounds, band origins, parameters, Hertz and Kalker tables,
-    scratch, out-of-round geometry; the roller angles of ``state`` feed the latter). Returns the
-    status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is False)."""
+    ``contact`` is the tuple of the constant arguments of
+    :func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs` (profiles, grids, pieces, gap bounds, band
+    origins, parameters, Hertz and Kalker tables, scratch, out-of-round geometry; the roller angles of
+    ``state`` feed the latter). Returns the status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is
+    False)."""
     wheels, rollers, grids, pieces, bounds, band, params, hertz, kalker, works, geometry = contact
     finite, v_max = 1.0, 0.0
     for j in range(q.size):
@@ -171,7 +173,7 @@ def entry_point(kernel: Callable) -> Callable:
 
 
 # rig_evaluate carries compiled code of the contact kernels (and the profile constants they use) in
-# its own cache entry: flush it whenever those sources change (rig_model.kernel_cache).
+# its own cache entry: flush it whenever those sources change (rollerrig.rig_model.kernel_cache).
 kernel_cache.flush_stale(
     sys.modules[__name__],
     [

@@ -1,10 +1,10 @@
 """The scaled MDM roller rig in Exudyn behind the rig ports of the HIL diagram (paper 3.1.1).
 
-:class:`RigModel` builds the rig from its config (:mod:`rig_model.exudyn_rig.parameters`,
-:mod:`rig_model.exudyn_rig.equilibrium`, :mod:`rig_model.exudyn_rig.builder`) and owns it: the
-contact loads, the
+:class:`RigModel` builds the rig from its config (:mod:`rollerrig.rig_model.exudyn_rig.parameters`,
+:mod:`rollerrig.rig_model.exudyn_rig.equilibrium`, :mod:`rollerrig.rig_model.exudyn_rig.builder`) and owns
+it: the contact loads, the
 motor torques, the sensors and the time integration. Ports (the hardware side of the diagram,
-:class:`hil_blocks.diagram.RigPorts`): ``measure()`` (roller speeds and angles, support forces:
+:class:`rollerrig.hil_blocks.diagram.RigPorts`): ``measure()`` (roller speeds and angles, support forces:
 what the real rig's encoders and load cells give), ``apply(roller torques, motor torques)``
 (held until changed) and ``advance(t_end, pre_step)``. Ground truth for evaluation:
 :meth:`RigModel.truth`, :meth:`RigModel.wheelset_truth`, :meth:`RigModel.body_poses`,
@@ -13,11 +13,11 @@ what the real rig's encoders and load cells give), ``apply(roller torques, motor
 One Python callback per solver evaluation: the first load of the system (the front wheelset's
 contact force) reads the ODE2 coordinates and velocities of the current configuration (the
 current Newton iterate in the implicit solver, the current stage in RK44/DOPRI5) and computes
-every load of that evaluation in one compiled call (:func:`rig_model.exudyn_rig.kernel.rig_evaluate`:
-rotations, the four wheel-roller pairs, the load vectors, the support reactions); the six other
-loads return its results. This relies on Exudyn evaluating the loads in the order of their
-indices (true in every solver; ``tests/test_model.py`` checks every load against a fresh
-evaluation of its state). With numerical load Jacobians (``SolverConfig.loads_jacobian``) Exudyn
+every load of that evaluation in one compiled call
+(:func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`: rotations, the four wheel-roller pairs, the load
+vectors, the support reactions); the six other loads return its results. This relies on Exudyn evaluating the
+loads in the order of their indices (true in every solver; ``tests/test_model.py`` checks every load against
+a fresh evaluation of its state). With numerical load Jacobians (``SolverConfig.loads_jacobian``) Exudyn
 perturbs the state load by load, so then every load checks its state and evaluates when it
 changed. With RK44 the first stage of a step is at the step's start state, which the HIL tick
 has just measured: that stage reuses the tick's contact evaluation (the loads are recomposed
@@ -42,30 +42,30 @@ from collections.abc import Callable, Sequence
 import exudyn as exu
 import numpy as np
 
-from rig_model.base.vehicle import ProfileConfig
-from rig_model.config import RigModelConfig, SolverConfig
-from rig_model.contact import INITIAL_CONTACT_CAPACITY, PAIRS, RigContact, RigContactResult
-from rig_model.contact.kernels import forces as force_kernel
-from rig_model.contact.kernels import pairs as pairs_kernel
-from rig_model.devices import RigDrives
-from rig_model.exudyn_rig import kernel as rig_kernel
-from rig_model.exudyn_rig.builder import (
+from rollerrig.rig_model.base.vehicle import ProfileConfig
+from rollerrig.rig_model.config import RigModelConfig, SolverConfig
+from rollerrig.rig_model.contact import INITIAL_CONTACT_CAPACITY, PAIRS, RigContact, RigContactResult
+from rollerrig.rig_model.contact.kernels import forces as force_kernel
+from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
+from rollerrig.rig_model.devices import RigDrives
+from rollerrig.rig_model.exudyn_rig import kernel as rig_kernel
+from rollerrig.rig_model.exudyn_rig.builder import (
     SOLVERS,
     RigLoadFunctions,
     build_system,
     solver_settings,
     view_load_functions,
 )
-from rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
-from rig_model.exudyn_rig.kinematics import rotation_y
-from rig_model.exudyn_rig.parameters import (
+from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
+from rollerrig.rig_model.exudyn_rig.kinematics import rotation_y
+from rollerrig.rig_model.exudyn_rig.parameters import (
     ROLLER_NAMES,
     WHEELSET_NAMES,
     RigParameters,
     rig_contact,
     rig_parameters,
 )
-from rig_model.sensors import RigMeasurements, RigTruth, Sensors
+from rollerrig.rig_model.sensors import RigMeasurements, RigTruth, Sensors
 
 
 class RigSimulationError(RuntimeError):
@@ -108,7 +108,8 @@ class RigModel:
         self.parameters = p = rig_parameters(config)
         self.contact = rig_contact(config, p)
         self.equilibrium = _standing_equilibrium(config, p, self.contact)
-        # the fused evaluation's outputs (rig_model.exudyn_rig.kernel), which the load functions view
+        # the fused evaluation's outputs (rollerrig.rig_model.exudyn_rig.kernel), which the load functions
+        # view
         self._torques = np.zeros(4)  # motor front, rear; roller front, rear [N m]
         self._state = np.zeros((2, rig_kernel.N_STATE_COLS))
         self._rotation = np.zeros((2, 3, 3))
@@ -153,7 +154,7 @@ class RigModel:
     @property
     def radius_ratios(self) -> list[float]:
         """Roller-to-wheel rolling-radius ratio ``R_c / r_c`` of each wheelset-roller pair at the
-        centred static contact (:class:`rig_model.exudyn_rig.equilibrium.Equilibrium`): the rig's
+        centred static contact (:class:`rollerrig.rig_model.exudyn_rig.equilibrium.Equilibrium`): the rig's
         calibration, ``w_wheel = -R_c / r_c w_roller`` in pure rolling."""
         return [float(k) for k in self.equilibrium.radius_ratio]
 
@@ -223,7 +224,8 @@ class RigModel:
 
     # ------------------------------------------------------------- evaluation of the state
     def _evaluate(self, q: np.ndarray, v: np.ndarray, compute_contact: bool = True) -> None:
-        """Everything of state ``(q, v)`` into the output buffers (:mod:`rig_model.exudyn_rig.kernel`)."""
+        """Everything of state ``(q, v)`` into the output buffers
+        (:mod:`rollerrig.rig_model.exudyn_rig.kernel`)."""
         start = time.perf_counter()
         while True:
             status = self._kernel(
@@ -263,8 +265,9 @@ class RigModel:
 
     # ------------------------------------------------------------- Exudyn loads and hooks
     def load_functions(self) -> RigLoadFunctions:
-        """The seven load user functions (:func:`rig_model.exudyn_rig.builder.view_load_functions`): the
-        first evaluates every load of the state, all return views of :attr:`_loads`."""
+        """The seven load user functions
+        (:func:`rollerrig.rig_model.exudyn_rig.builder.view_load_functions`): the first evaluates every load
+        of the state, all return views of :attr:`_loads`."""
         return view_load_functions(self._evaluate_loads, self._loads, self._fused_loads)
 
     def _evaluate_loads(self) -> None:
@@ -348,7 +351,7 @@ class RigModel:
         )
 
     def truth(self) -> RigTruth:
-        """Ground truth of the current state (see :class:`rig_model.sensors.RigTruth`)."""
+        """Ground truth of the current state (see :class:`rollerrig.rig_model.sensors.RigTruth`)."""
         wheel_speed, gy, _ = self.wheelset_truth()
         return RigTruth(
             time=self.time,
@@ -400,7 +403,7 @@ class RigModel:
 
 def divergence(limits: SolverConfig, health: np.ndarray) -> str | None:
     """Why the state of an evaluation with this ``health``
-    (:func:`rig_model.exudyn_rig.kernel.rig_evaluate`'s: finite, max |v|, max |Gy|) diverges: a
+    (:func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`'s: finite, max |v|, max |Gy|) diverges: a
     lateral displacement or a velocity beyond the solver config's limits; None if it does not."""
     _, speed, gy = health.tolist()  # floats: cheaper to compare than numpy scalars
     if gy > limits.max_lateral_displacement:

@@ -1,11 +1,12 @@
 """Scaled parameters of the rig's bodies and connectors (paper 3.1.1, Iwnicki scaling).
 
 Plain functions of the config: the full-scale vehicle (Manchester Benchmark wagon) divided by
-the similitude factors of :class:`rig_model.base.scaling.Scaling` (mass ``phi_L^3``, inertia
+the similitude factors of :class:`rollerrig.rig_model.base.scaling.Scaling` (mass ``phi_L^3``, inertia
 ``phi_L^5``, stiffness and damping ``phi_L^3``, rotational stiffness ``phi_L^5``, lengths
-``phi_L``), times the seeded parameter-uncertainty factors (:mod:`rig_model.exudyn_rig.disturbances`).
-Geometry: front wheelset at ``x = +a/2`` (``a`` the scaled wheelbase), rear at ``-a/2``; axes x
-forward, y left, z up; rail (roller) top at ``z = 0``; roller axes at ``z = -R``.
+``phi_L``), times the seeded parameter-uncertainty factors
+(:mod:`rollerrig.rig_model.exudyn_rig.disturbances`). Geometry: front wheelset at ``x = +a/2`` (``a`` the
+scaled wheelbase), rear at ``-a/2``; axes x forward, y left, z up; rail (roller) top at ``z = 0``; roller
+axes at ``z = -R``.
 
 Mass-weight mismatch (paper 3.1.1): weight scales with ``phi_L^3``, inertial forces with
 ``phi_L^4``, so every vehicle body gets a constant vertical offset force ``f m g``
@@ -20,11 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig_model.config import RigModelConfig, UncertaintyConfig
-from rig_model.contact import DEFAULT_CONTACT_DAMPING, DEFAULT_MIN_ROLLING_SPEED, RigContact
-from rig_model.exudyn_rig.disturbances import DIRECTIONS, ParameterFactors, RollerImbalance
-from rig_model.out_of_round import N_GEOMETRY, pack_rotors
-from rig_model.profiles import Mirrored, build_profile
+from rollerrig.rig_model.config import RigModelConfig, UncertaintyConfig
+from rollerrig.rig_model.contact import DEFAULT_CONTACT_DAMPING, DEFAULT_MIN_ROLLING_SPEED, RigContact
+from rollerrig.rig_model.exudyn_rig.disturbances import DIRECTIONS, ParameterFactors, RollerImbalance
+from rollerrig.rig_model.out_of_round import N_GEOMETRY, pack_rotors
+from rollerrig.rig_model.profiles import Mirrored, build_profile
 
 BODY_NAMES = ("half_carbody", "bogie", "wheelset_front", "wheelset_rear")
 WHEELSET_NAMES = ("wheelset_front", "wheelset_rear")
@@ -216,7 +217,7 @@ def _bump_stop(config: RigModelConfig) -> tuple[np.ndarray, np.ndarray, float] |
 
 def _restraint(config: RigModelConfig, half_carbody: BodyParameters) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness and damping (6x6) of the rig's hold on the half carbody: x, y, pitch and yaw
-    at the configured natural frequencies (:class:`rig_model.config.RestraintConfig`)."""
+    at the configured natural frequencies (:class:`rollerrig.rig_model.config.RestraintConfig`)."""
     r = config.model.restraint
     kr = np.zeros((6, 6))
     cr = np.zeros((6, 6))
@@ -236,7 +237,7 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
     """The four wheel-roller pairs: the vehicle's wheel profile and the rig's roller band,
     scaled. As read, the wheel profile's y axis points away from the wheelset centre (flange at
     -y): that is the left wheel in our frames (wheel y = global +y); the right wheel and right
-    band are mirror images (:mod:`rig_model.profiles`)."""
+    band are mirror images (:mod:`rollerrig.rig_model.profiles`)."""
     phi = config.rig.scaling.phi_L
     wheel_left = build_profile(config.vehicle.wheel_profile, params.wheel_radius, phi, body="wheel")
     roller = build_profile(config.rig.roller.profile, params.roller_radius, phi, body="roller")

@@ -1,21 +1,21 @@
 """What the rig measures, and the one owner of the measurement noise.
 
-* :mod:`rig_model.sensors.measurements`: the rig's sensor read (:class:`Sensors`): roller speeds
+* :mod:`rollerrig.rig_model.sensors.measurements`: the rig's sensor read (:class:`Sensors`): roller speeds
   and angles and the support forces T_mis, nothing more (:class:`RigMeasurements`); the ground
   truth recorded for evaluation only (:class:`RigTruth`);
-* :mod:`rig_model.sensors.noise`: the seeded noise of those channels (:class:`MeasurementNoise`).
+* :mod:`rollerrig.rig_model.sensors.noise`: the seeded noise of those channels (:class:`MeasurementNoise`).
 
-This package is the home of these names (import them from ``rig_model.sensors``).
+This package is the home of these names (import them from ``rollerrig.rig_model.sensors``).
 """
 
-from rig_model.sensors.measurements import (
+from rollerrig.rig_model.sensors.measurements import (
     REFILL_STAGGER,
     RigMeasurements,
     RigTruth,
     Sensors,
     support_reaction,
 )
-from rig_model.sensors.noise import MeasurementNoise, NoiseSample
+from rollerrig.rig_model.sensors.noise import MeasurementNoise, NoiseSample
 
 __all__ = [
     "REFILL_STAGGER",

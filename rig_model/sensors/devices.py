@@ -17,8 +17,8 @@ Per wheelset-roller pair, at each HIL tick ``k`` (sample time ``dt``), from the 
 * :class:`DelayLine`: the acquisition latency, the reading ``n`` ticks old (the first reading
   before that).
 
-The measurement noise (:mod:`rig_model.sensors.noise`, the one noise owner) is added after these
-(:class:`rig_model.sensors.Sensors`).
+The measurement noise (:mod:`rollerrig.rig_model.sensors.noise`, the one noise owner) is added after these
+(:class:`rollerrig.rig_model.sensors.Sensors`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from rig_model.config import EncoderConfig, ForceSensorConfig
+from rollerrig.rig_model.config import EncoderConfig, ForceSensorConfig
 
 
 class Encoder:

@@ -11,7 +11,7 @@ roller. The roller axis does not move, so Newton's law for the roller gives::
     F_support = m_e a_e - F_contact_on_roller - m g
 
 with ``m_e a_e`` the inertial force of the roller's eccentric masses (its imbalance,
-:class:`rig_model.exudyn_rig.disturbances.RollerImbalance`). The x component is::
+:class:`rollerrig.rig_model.exudyn_rig.disturbances.RollerImbalance`). The x component is::
 
     T_mis = (m_e a_e)_x - F_contact_on_roller,x = F_contact_on_wheel,x + (m_e a_e)_x
 
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig_model.config import DevicesConfig, SensorNoiseConfig
-from rig_model.sensors.devices import DelayLine, Encoder, ForceSensor
-from rig_model.sensors.noise import MeasurementNoise
+from rollerrig.rig_model.config import DevicesConfig, SensorNoiseConfig
+from rollerrig.rig_model.sensors.devices import DelayLine, Encoder, ForceSensor
+from rollerrig.rig_model.sensors.noise import MeasurementNoise
 
 REFILL_STAGGER = MeasurementNoise.BLOCK // 4
 """Ticks between the noise refills of two consecutive wheelsets (of the four of a run)."""
@@ -55,13 +55,13 @@ class RigMeasurements:
 
 class Sensors:
     """The encoders and load cells of ``count`` wheelset-roller pairs: measurement noise
-    (:class:`rig_model.sensors.noise.MeasurementNoise`, seeds ``noise.seed + first + i``, one sample
+    (:class:`rollerrig.rig_model.sensors.noise.MeasurementNoise`, seeds ``noise.seed + first + i``, one sample
     per ``sample_time``; refills :data:`REFILL_STAGGER` ticks apart from one wheelset to the next)
     added to the true values. Reading twice at the same state time gives the
     same sample (the noise belongs to the sample, not to the read).
 
     ``devices`` (realistic): the true values go first through the encoders, the load cells and
-    the acquisition latency of :mod:`rig_model.sensors.devices`, then the noise is added; ideal
+    the acquisition latency of :mod:`rollerrig.rig_model.sensors.devices`, then the noise is added; ideal
     or None: the true values as they are."""
 
     def __init__(

@@ -2,8 +2,8 @@
 
 The paper's estimated torque contains a high-frequency noise term ``N(t)`` (section 3.4,
 ``C~ = C_s + C_D + N``); the rig produces it at the source, on the two measured signals: this
-is the one noise generator, used by both rigs (:class:`rig_model.exudyn_rig.model.RigModel` and
-:class:`rig_model.virtual_rig.VirtualRigSet`), one per wheelset. Each channel is
+is the one noise generator, used by both rigs (:class:`rollerrig.rig_model.exudyn_rig.model.RigModel` and
+:class:`rollerrig.rig_model.virtual_rig.VirtualRigSet`), one per wheelset. Each channel is
 zero-mean white Gaussian noise through a digital Butterworth low-pass (``scipy.signal.butter``,
 order ``order``, cutoff ``cutoff_hz``, at the sample time ``dt``), scaled so that its
 stationary rms equals the configured value (exact, from the discrete Lyapunov equation of the
@@ -11,7 +11,7 @@ filter). The filter is run in before the first sample, so the rms holds from the
 same seed gives the same sequence (also after :meth:`MeasurementNoise.reset`); the two
 channels are independent.
 
-The levels are set in :class:`rig_model.config.SensorNoiseConfig` (off unless enabled).
+The levels are set in :class:`rollerrig.rig_model.config.SensorNoiseConfig` (off unless enabled).
 
 Example::
 
@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import linalg, signal
 
-from rig_model.config import SensorNoiseConfig
+from rollerrig.rig_model.config import SensorNoiseConfig
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Contact detection between two surfaces of revolution as compiled (numba) kernels, paper eqs
-(1)-(12); the checked public face is :mod:`rig_model.contact.detection`.
+(1)-(12); the checked public face is :mod:`rollerrig.rig_model.contact.detection`.
 
 ``F(y_w)`` of eq (12) is sampled on a fixed wheel grid for both branches of eq (9) and every
 roller piece (:func:`scan`: the roller tables interpolated and clamped at the piece ends), sign
@@ -11,10 +11,10 @@ vector, indentation, convexity) are applied and duplicate roots merged (:func:`d
 
 Data layout (flat float64 arrays, so that a call passes few arguments):
 
-* profile (:func:`pack_profile` of a :class:`rig_model.profiles.KernelData`):
+* profile (:func:`pack_profile` of a :class:`rollerrig.rig_model.profiles.KernelData`):
   ``[kind, scale, offset, p0, p1, n, x0 (n), breaks (n - 1), coef (7 n, row-major)]``;
 * roller pieces (:func:`pack_pieces`): ``[count, then per piece: curved, m, key (m), y (m),
-  g (m), start (m)]`` (the tables of ``rig_model.contact.detection.RollerPiece`` and a bucket
+  g (m), start (m)]`` (the tables of ``rollerrig.rig_model.contact.detection.RollerPiece`` and a bucket
   lookup);
 * wheel grid: ``(4, n)`` rows ``y_w, w, w w', y_w + w w'``;
 * pose inside the kernels: ``R`` row-major then ``O`` (12 values).
@@ -36,8 +36,8 @@ import sys
 import numpy as np
 from numba import njit
 
-from rig_model import kernel_cache, profiles
-from rig_model.profiles import KIND_CONE, KIND_CROWN, KIND_CYLINDER, KernelData, Profile
+from rollerrig.rig_model import kernel_cache, profiles
+from rollerrig.rig_model.profiles import KIND_CONE, KIND_CROWN, KIND_CYLINDER, KernelData, Profile
 
 # ---------------------------------------------------------------------------------------------
 # Tolerances of the detection (they belong to the algorithm, so they live with it)
@@ -106,7 +106,7 @@ def pack_pieces(pieces: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]]) -
 
 
 # ---------------------------------------------------------------------------------------------
-# Detection (paper eqs (1)-(12); rig_model.contact)
+# Detection (paper eqs (1)-(12); rollerrig.rig_model.contact)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -826,5 +826,5 @@ def detect_on_grid(
     return found[:n_found].copy()
 
 
-# the profile-kind constants are compiled into these kernels (rig_model.kernel_cache)
+# the profile-kind constants are compiled into these kernels (rollerrig.rig_model.kernel_cache)
 kernel_cache.flush_stale(sys.modules[__name__], [profiles.__file__])

@@ -1,19 +1,20 @@
 """Contact forces as compiled (numba) kernels, paper eqs (13)-(15); the checked public faces are
-:mod:`rig_model.contact.forces`, :mod:`rig_model.contact.hertz` and :mod:`rig_model.contact.kalker`.
+:mod:`rollerrig.rig_model.contact.forces`, :mod:`rollerrig.rig_model.contact.hertz` and
+:mod:`rollerrig.rig_model.contact.kalker`.
 
 :func:`wrench`: creepages from the rigid-body velocities at the contact point, the Hertz patch
-(:func:`hertz_patch`, the spline of :mod:`rig_model.contact.hertz`), Kalker's linear
-coefficients (:func:`creep_coefficients`, the table of :mod:`rig_model.contact.kalker`) and the
+(:func:`hertz_patch`, the spline of :mod:`rollerrig.rig_model.contact.hertz`), Kalker's linear
+coefficients (:func:`creep_coefficients`, the table of :mod:`rollerrig.rig_model.contact.kalker`) and the
 Shen-Hedrick-Elkins saturation (:func:`she_saturation`).
 
 Tables (flat float64 arrays):
 
-* Hertz (``rig_model.contact.hertz.HERTZ_TABLE``): ``[t0, 1/h, h, n, 12 n spline coefficients]``;
-* Kalker (``rig_model.contact.kalker.KALKER_TABLE``): two halves (a <= b, a >= b) of 10 rows of
+* Hertz (``rollerrig.rig_model.contact.hertz.HERTZ_TABLE``): ``[t0, 1/h, h, n, 12 n spline coefficients]``;
+* Kalker (``rollerrig.rig_model.contact.kalker.KALKER_TABLE``): two halves (a <= b, a >= b) of 10 rows of
   12 values ``C(nu_j, coef_k)`` at ``4 j + k``.
 
 Interpreted with ``NUMBA_DISABLE_JIT=1`` like the detection kernels
-(:mod:`rig_model.contact.kernels.detection`).
+(:mod:`rollerrig.rig_model.contact.kernels.detection`).
 """
 
 from __future__ import annotations
@@ -115,8 +116,8 @@ def _kalker_interpolate(table: Arr, base: int, g: float, w0: float, w1: float, w
 @njit(cache=True, error_model="numpy")
 def kalker_coefficients(table: Arr, a_over_b: float, nu: float) -> tuple[float, float, float, float]:
     """Kalker's ``(C11, C22, C23, C33)`` for ``a/b > 0`` and ``0 <= nu <= 0.5`` (see
-    :mod:`rig_model.contact.kalker`): table interpolation for ``g = min(a/b, b/a) >= 0.1``, CONTACT's
-    asymptotes below (C33 clamped to its ``g = 0.1`` value)."""
+    :mod:`rollerrig.rig_model.contact.kalker`): table interpolation for ``g = min(a/b, b/a) >= 0.1``,
+    CONTACT's asymptotes below (C33 clamped to its ``g = 0.1`` value)."""
     a_lt_b = a_over_b <= 1.0
     g = a_over_b if a_lt_b else 1.0 / a_over_b
     base = 0 if a_lt_b else KALKER_HALF
@@ -313,7 +314,7 @@ def wrench(
     kalker_table: np.ndarray,
     min_curvature_ratio: float,
 ) -> np.ndarray:
-    """Force and moments of one contact (``rig_model.contact.forces.contact_wrench``): the
+    """Force and moments of one contact (``rollerrig.rig_model.contact.forces.contact_wrench``): the
     contact's vectors and the motions (float64 arrays of size 3, roller frame), penetration and
     curvatures, ``mu, damping, V_min, E*, G, nu``, the Hertz and Kalker tables and
     ``hertz.MIN_CURVATURE_RATIO``; returns ``N_WRENCH_OUT`` values.

@@ -1,8 +1,8 @@
 """Out-of-round wheels and rollers in the contact, compiled (numba); the geometry is
-:mod:`rig_model.out_of_round` (its :func:`radius_deviation`, compiled here).
+:mod:`rollerrig.rig_model.out_of_round` (its :func:`radius_deviation`, compiled here).
 
 :func:`deviate_contact`: one detected contact row (columns ``COL_*`` of
-:mod:`rig_model.contact.kernels.detection`, nominal surfaces of revolution) becomes the contact of
+:mod:`rollerrig.rig_model.contact.kernels.detection`, nominal surfaces of revolution) becomes the contact of
 the out-of-round surfaces. With ``dr_w`` the wheel's radius deviation at the contact point and
 ``dr_r`` the roller's (``n`` the contact normal, from the roller into the wheel):
 
@@ -34,8 +34,8 @@ import sys
 import numpy as np
 from numba import njit
 
-from rig_model import kernel_cache, out_of_round
-from rig_model.contact.kernels.detection import (
+from rollerrig.rig_model import kernel_cache, out_of_round
+from rollerrig.rig_model.contact.kernels.detection import (
     COL_NORMAL,
     COL_P_ROLLER,
     COL_P_WHEEL,
@@ -44,7 +44,7 @@ from rig_model.contact.kernels.detection import (
 
 Arr = np.ndarray
 
-#: :func:`rig_model.out_of_round.radius_deviation`, compiled.
+#: :func:`rollerrig.rig_model.out_of_round.radius_deviation`, compiled.
 radius_deviation = njit(cache=True, error_model="numpy")(out_of_round.radius_deviation)
 
 
@@ -58,7 +58,7 @@ def deviate_contact(
     in the row's frame, ``rotation`` (3, 3) the wheelset's (body -> global, spin included),
     ``roller_angle`` [rad], ``wheel_spin`` and ``roller_spin`` [rad/s] about the axle and +y,
     the packed rotors ``wheel_geometry`` and ``roller_geometry``
-    (:func:`rig_model.out_of_round.geometry`)."""
+    (:func:`rollerrig.rig_model.out_of_round.geometry`)."""
     dx = row[COL_P_WHEEL] - wheel_origin[0]
     dy = row[COL_P_WHEEL + 1] - wheel_origin[1]
     dz = row[COL_P_WHEEL + 2] - wheel_origin[2]
@@ -76,5 +76,5 @@ def deviate_contact(
     return d1_w * wheel_spin + d1_r * roller_spin
 
 
-# compiled code of the geometry module: flush when it changes (rig_model.kernel_cache)
+# compiled code of the geometry module: flush when it changes (rollerrig.rig_model.kernel_cache)
 kernel_cache.flush_stale(sys.modules[__name__], [out_of_round.__file__])

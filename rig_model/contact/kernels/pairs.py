@@ -1,9 +1,9 @@
 """The four wheel-roller pairs of the rig in one compiled (numba) call; the checked public face is
-:class:`rig_model.contact.rig_pairs.RigContact`.
+:class:`rollerrig.rig_model.contact.rig_pairs.RigContact`.
 
 :func:`rig_pairs`: from the body states, per pair the wheel frame (:func:`wheel_frame`), the
-detection (:func:`rig_model.contact.kernels.detection.detect`), the sort by ``y_w`` and the
-wrench (:func:`rig_model.contact.kernels.forces.wrench_into`) of each contact, summed per pair,
+detection (:func:`rollerrig.rig_model.contact.kernels.detection.detect`), the sort by ``y_w`` and the
+wrench (:func:`rollerrig.rig_model.contact.kernels.forces.wrench_into`) of each contact, summed per pair,
 per wheelset and per roller into preallocated arrays.
 """
 
@@ -15,10 +15,10 @@ import sys
 import numpy as np
 from numba import njit
 
-from rig_model import kernel_cache, profiles
-from rig_model import out_of_round as out_of_round_geometry
-from rig_model.contact.kernels import detection, forces, out_of_round
-from rig_model.contact.kernels.detection import (
+from rollerrig.rig_model import kernel_cache, profiles
+from rollerrig.rig_model import out_of_round as out_of_round_geometry
+from rollerrig.rig_model.contact.kernels import detection, forces, out_of_round
+from rollerrig.rig_model.contact.kernels.detection import (
     COL_CURVATURE_ROLLER,
     COL_CURVATURE_WHEEL,
     COL_NORMAL,
@@ -30,19 +30,19 @@ from rig_model.contact.kernels.detection import (
     COL_Y_W,
     detect_into,
 )
-from rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
-from rig_model.contact.kernels.out_of_round import deviate_contact
+from rollerrig.rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
+from rollerrig.rig_model.contact.kernels.out_of_round import deviate_contact
 
 Arr = np.ndarray
 
 # ---------------------------------------------------------------------------------------------
-# The four wheel-roller pairs of the rig in one call (rig_model.contact.rig_pairs.RigContact)
+# The four wheel-roller pairs of the rig in one call (rollerrig.rig_model.contact.rig_pairs.RigContact)
 # ---------------------------------------------------------------------------------------------
 
 #: Columns of a row of ``body_out`` of :func:`rig_pairs` (one row per wheelset / roller).
 BODY_FORCE, BODY_TORQUE, BODY_ROLLER_FORCE, BODY_ROLLER_TORQUE = 0, 3, 6, 9
 N_BODY_COLS = 10
-#: Columns of a row of ``pair_out``: the sums of :class:`rig_model.contact.forces.PairWrench`.
+#: Columns of a row of ``pair_out``: the sums of :class:`rollerrig.rig_model.contact.forces.PairWrench`.
 PAIR_FORCE, PAIR_MOMENT_WHEEL, PAIR_MOMENT_ROLLER = 0, 3, 6
 N_PAIR_COLS = 9
 #: Parameters of :func:`rig_pairs` (``params``), in this order.
@@ -85,14 +85,14 @@ def rig_pairs(
     States: axle centres ``position`` (2, 3), rotations (2, 3, 3), velocities (2, 3), global
     angular velocities (2, 3), roller spins (2,) [rad/s about +y], roller angles (2,) [rad
     about +y]. Profiles, grids and roller pieces: tuples ``(left, right)`` (index 0: side +1)
-    of the packed arrays of :class:`rig_model.contact.ContactDetector`; ``band_origin`` (4, 3)
+    of the packed arrays of :class:`rollerrig.rig_model.contact.ContactDetector`; ``band_origin`` (4, 3)
     the roller band frame origins per pair; ``params`` the ``N_RIG_PARAMS`` values (the last,
     ``params[8]``, the detection's bound on the nominal gap, 0 when all round); the Hertz and
     Kalker tables; ``works`` ``(left, right)`` scratch arrays of :func:`workspace` for the two wheel grids;
     ``geometry`` the out-of-round rotors (rows: front and rear wheelset, front and rear roller,
-    :func:`rig_model.out_of_round.geometry`), or no rows when all are round: then the contacts
+    :func:`rollerrig.rig_model.out_of_round.geometry`), or no rows when all are round: then the contacts
     are the detected ones as they are (the roller angles unused), else each detected contact
-    goes through :func:`rig_model.contact.kernels.out_of_round.deviate_contact` before its wrench.
+    goes through :func:`rollerrig.rig_model.contact.kernels.out_of_round.deviate_contact` before its wrench.
 
     Outputs (preallocated, overwritten): ``body_out`` (2, ``N_BODY_COLS``): per wheelset the
     force and the moment about the axle centre, per roller the force on it and its torque about
@@ -204,7 +204,7 @@ def rig_pairs(
 
 
 # these kernels carry compiled code of the detection and force kernels (and the profile-kind
-# constants): flush them whenever those sources change (rig_model.kernel_cache)
+# constants): flush them whenever those sources change (rollerrig.rig_model.kernel_cache)
 kernel_cache.flush_stale(
     sys.modules[__name__],
     [
