@@ -22,7 +22,7 @@ browser:
 # The layer contracts (pyproject.toml [tool.importlinter]), the contact kernels compiled once,
 # then the suite on both cores (pytest-xdist); PYTEST_ARGS adds options, e.g. PYTEST_ARGS="-n 0".
 test: $(STAMP) browser
-	$(BIN)/lint-imports
+	$(BIN)/python tests/lint_imports.py
 	cd tests && ../$(BIN)/python warm_kernels.py
 	$(BIN)/python -m pytest -m "not long" -n auto $(PYTEST_ARGS)
 
@@ -53,7 +53,7 @@ bench: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/lint-imports
+	$(BIN)/python tests/lint_imports.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

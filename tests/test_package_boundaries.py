@@ -1,5 +1,6 @@
 """The layer rules (DESIGN.md, pyproject.toml [tool.importlinter]): the contracts hold, and a
-wrong import breaks them; the base layer and the HIL blocks never load Exudyn."""
+wrong import breaks them; the base layer and the HIL blocks never load Exudyn. lint-imports runs on
+the installed layout through tests/lint_imports.py (rig_model/ etc. are rollerrig.rig_model etc.)."""
 
 from __future__ import annotations
 
@@ -18,9 +19,9 @@ import rollerrig.rig_model.base
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _lint_imports(cwd: Path) -> subprocess.CompletedProcess[str]:
-    exe = shutil.which("lint-imports", path=str(Path(sys.executable).parent)) or "lint-imports"
-    return subprocess.run([exe, "--no-cache"], cwd=cwd, capture_output=True, text=True)
+def _lint_imports(root: Path) -> subprocess.CompletedProcess[str]:
+    script = ROOT / "tests" / "lint_imports.py"
+    return subprocess.run([sys.executable, str(script), "--root", str(root)], capture_output=True, text=True)
 
 
 def test_layer_contracts_hold() -> None:
@@ -29,17 +30,26 @@ def test_layer_contracts_hold() -> None:
     assert "BROKEN" not in out.stdout and "KEPT" in out.stdout
 
 
-def test_a_wrong_import_breaks_a_contract(tmp_path: Path) -> None:
-    """A copy of the tree where the contact model imports the HIL diagram: lint-imports fails."""
-    for name in ("rig_model", "hil_blocks", "rollerrig", "dashboard"):
+@pytest.mark.parametrize(
+    ("module", "line"),
+    [
+        # the hardware imports a HIL block (the two are independent)
+        ("rig_model/contact/detection.py", "from rollerrig.hil_blocks.diagram import HilDiagram"),
+        # the experiment layer imports the dashboard (the layer above it)
+        ("rollerrig/simulation.py", "from rollerrig.dashboard.history import SignalHistory"),
+        # a new module of rollerrig/ that the layers contract does not list (exhaustive)
+        ("rollerrig/unlisted.py", "import math"),
+    ],
+)
+def test_a_wrong_import_breaks_a_contract(tmp_path: Path, module: str, line: str) -> None:
+    """A copy of the tree with one wrong import, or one module without a layer: lint-imports fails."""
+    for name in ("rig_model", "hil_blocks", "rollerrig", "dashboard", "data"):
         shutil.copytree(ROOT / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
-    contact = tmp_path / "rig_model" / "contact" / "detection.py"
-    contact.write_text(
-        contact.read_text() + "\nfrom rollerrig.hil_blocks.diagram import HilDiagram  # noqa: E402\n"
-    )
+    path = tmp_path / module
+    path.write_text((path.read_text() if path.exists() else "") + f"\n{line}  # noqa: E402\n")
     out = _lint_imports(tmp_path)
-    assert out.returncode != 0 and "BROKEN" in out.stdout, out.stdout
+    assert out.returncode != 0 and "BROKEN" in out.stdout, out.stdout + out.stderr
 
 
 def test_blocks_and_base_do_not_load_exudyn() -> None:
