@@ -1,7 +1,7 @@
 """The examples in the docstrings of the HIL blocks, run on the installed modules.
 
 pytest's ``--doctest-modules`` would import ``hil_blocks/wsp.py`` by its folder, as a second module
-``hil_blocks.wsp`` beside the installed ``rollerrig.hil_blocks.wsp`` (``package-dir``): two copies of
+named after the folder beside the installed ``rollerrig.hil_blocks.wsp`` (``package-dir``): two copies of
 every class, and ``isinstance`` fails across them. So ``hil_blocks/`` is not a pytest test path;
 this file imports each module of :mod:`rollerrig.hil_blocks` by its installed name and runs every
 docstring that has examples, one test per docstring (what ``--doctest-modules`` collected), with

@@ -36,7 +36,7 @@ INSTALLED = {
     "rollerrig.dashboard": "dashboard",
     "rollerrig.data": "data",
 }
-BARE = ("rig_model", "hil_blocks", "dashboard", "rollerrig_data")
+BARE = ("rig_model", "hil_blocks", "dashboard", "rollerrig_data")  # rename_namespace: keep
 #: the project's Python files: the packages, the tests (not the vendored FMU sources), the benchmarks
 PROJECT_FILES = sorted(
     p
@@ -96,8 +96,8 @@ def test_the_editable_install_maps_the_installed_names_to_the_folders(tmp_path: 
 
 def _bare_names(path: Path) -> list[str]:
     """``line: text`` of each import of a bare name in ``path``, and of each string that names a
-    module by its bare dotted name (``"rig_model.contact"``, ``"dashboard.app"``, not a file name
-    ``"dashboard.log"``, not the folder ``"rig_model"``)."""
+    module by a bare dotted name (the contact package or the dashboard's app under their folders'
+    names; not a file name ``"dashboard.log"``, not the folder ``"rig_model"``)."""
     dotted = re.compile(rf"^({'|'.join(BARE)})\.[a-z_]\w*(\.\w+)*$")
     files = re.compile(r"\.(py|log|md|toml|csv|txt|json|html|png|npz)$")
     found = []
@@ -123,9 +123,19 @@ def test_no_file_of_the_project_uses_a_bare_module_name() -> None:
 
 def test_the_bare_name_check_finds_a_bare_name(tmp_path: Path) -> None:
     sample = tmp_path / "sample.py"
-    sample.write_text(
-        "import rig_model.contact\nfrom hil_blocks import wsp\nimport importlib\n"
-        "importlib.import_module('dashboard.app')\nLOG = 'dashboard.log'\nFOLDER = 'rig_model'\n"
-        "from rollerrig.dashboard import app\n"
-    )
-    assert _bare_names(sample) == ["1: rig_model.contact", "2: hil_blocks", "4: dashboard.app"]
+    lines = [
+        "import rig_model.contact",  # rename_namespace: keep
+        "from hil_blocks import wsp",  # rename_namespace: keep
+        "import importlib",
+        "importlib.import_module('dashboard.app')",  # rename_namespace: keep
+        "LOG = 'dashboard.log'",
+        "FOLDER = 'rig_model'",
+        "from rollerrig.dashboard import app",
+    ]
+    sample.write_text("\n".join(lines) + "\n")
+    found = [
+        "1: rig_model.contact",  # rename_namespace: keep
+        "2: hil_blocks",
+        "4: dashboard.app",  # rename_namespace: keep
+    ]
+    assert _bare_names(sample) == found
