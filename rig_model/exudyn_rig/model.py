@@ -108,8 +108,7 @@ class RigModel:
         self.parameters = p = rig_parameters(config)
         self.contact = rig_contact(config, p)
         self.equilibrium = _standing_equilibrium(config, p, self.contact)
-        # the fused evaluation's outputs (rollerrig.rig_model.exudyn_rig.kernel), which the load functions
-        # view
+        # the fused evaluation's outputs (:mod:`.kernel`, imported as rig_kernel), which the loads view
         self._torques = np.zeros(4)  # motor front, rear; roller front, rear [N m]
         self._state = np.zeros((2, rig_kernel.N_STATE_COLS))
         self._rotation = np.zeros((2, 3, 3))
@@ -224,8 +223,7 @@ class RigModel:
 
     # ------------------------------------------------------------- evaluation of the state
     def _evaluate(self, q: np.ndarray, v: np.ndarray, compute_contact: bool = True) -> None:
-        """Everything of state ``(q, v)`` into the output buffers
-        (:mod:`rollerrig.rig_model.exudyn_rig.kernel`)."""
+        """Everything of state ``(q, v)`` into the output buffers (:mod:`.kernel`, this package's)."""
         start = time.perf_counter()
         while True:
             status = self._kernel(
@@ -265,9 +263,8 @@ class RigModel:
 
     # ------------------------------------------------------------- Exudyn loads and hooks
     def load_functions(self) -> RigLoadFunctions:
-        """The seven load user functions
-        (:func:`rollerrig.rig_model.exudyn_rig.builder.view_load_functions`): the first evaluates every load
-        of the state, all return views of :attr:`_loads`."""
+        """The seven load user functions (:func:`.builder.view_load_functions`, this package's): the
+        first evaluates every load of the state, all return views of :attr:`_loads`."""
         return view_load_functions(self._evaluate_loads, self._loads, self._fused_loads)
 
     def _evaluate_loads(self) -> None:
