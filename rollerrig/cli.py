@@ -59,6 +59,14 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "main"]
 
 
+def _add_output_options(parser: argparse.ArgumentParser, folder: str, plots: str) -> None:
+    """``--overwrite`` (write into ``folder``, refused by default), ``--no-plots`` (skip ``plots``) and
+    ``--quiet`` (no progress bar): the options of a command that writes a results folder."""
+    parser.add_argument("--overwrite", action="store_true", help=f"write into {folder} (default: refused)")
+    parser.add_argument("--no-plots", action="store_true", help=f"do not write {plots}")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="rollerrig", description="HIL simulator of the 1:5 MDM bogie roller rig (headless runner)"
@@ -76,14 +84,8 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a scenario value by dotted key, e.g. hil.adhesion.mu_static=0.04",
     )
-    run.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="write into an output folder that already holds a run (default: refused)",
-    )
+    _add_output_options(run, "an output folder that already holds a run", "the PNG plots")
     run.add_argument("--mat", action="store_true", help="also write timeseries.mat (MATLAB)")
-    run.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
     check = sub.add_parser("check", help="compare a run's metrics with the scenario's [acceptance]")
     check.add_argument("results", type=Path, help="directory written by 'rollerrig run'")
     check.add_argument("--scenario", help="take [acceptance] from this scenario instead of DIR/config.toml")
@@ -115,14 +117,8 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--dry-run", action="store_true", help="list the runs (and which have finished); run nothing"
     )
-    sweep.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="write into a folder that holds another campaign or other results (default: refused)",
-    )
+    _add_output_options(sweep, "a folder that holds another campaign or other results", "the campaign plots")
     sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the folder again")
-    sweep.add_argument("--no-plots", action="store_true", help="do not write the campaign plots")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     fmu = sub.add_parser("fmu", help="FMI co-simulation: export a scenario as an FMU (docs/fmi.md)")
     fmu_sub = fmu.add_subparsers(dest="fmu_command", required=True)
     exp = fmu_sub.add_parser("export", help="write the scenario's HIL simulation or rig as an FMI 2.0 CS FMU")
