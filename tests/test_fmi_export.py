@@ -76,6 +76,21 @@ def _demand_input(record: dict[str, np.ndarray]) -> np.ndarray:
     return table
 
 
+def _replay_demand(
+    fmu: Path, record: dict[str, np.ndarray], stop: float = 1.0, start_values: dict[str, object] | None = None
+) -> np.ndarray:
+    """The FMU run by fmpy with a 1 ms communication step to ``stop``, fed the torque ramp of
+    ``record`` (:func:`_demand_input`), its parameters set to ``start_values``."""
+    return fmpy.simulate_fmu(
+        str(fmu),
+        stop_time=stop,
+        step_size=1e-3,
+        output_interval=1e-3,
+        input=_demand_input(record),
+        start_values=start_values or {},
+    )
+
+
 def test_docs_list_every_port_and_parameter() -> None:
     """docs/fmi.md's tables name every port and parameter of both directions."""
     from rollerrig.fmu_block import PORTS
@@ -105,9 +120,7 @@ def test_exported_fmus_validate(hil_fmu: Path, tmp_path: Path) -> None:
 
 
 def test_hil_fmu_reproduces_the_run(hil_fmu: Path, reference: dict[str, np.ndarray]) -> None:
-    result = fmpy.simulate_fmu(
-        str(hil_fmu), stop_time=1.0, step_size=1e-3, output_interval=1e-3, input=_demand_input(reference)
-    )
+    result = _replay_demand(hil_fmu, reference)
     n = len(reference["time"])
     assert len(result) == n + 1  # t = 0 and the 1000 communication points after it
     # the outputs at t_c are those of the last tick of the step, sampled at t_c - dt
@@ -130,14 +143,7 @@ def test_lower_adhesion_input_is_the_set_run(hil_fmu: Path, reference: dict[str,
             [*SHORT_2D, f"hil.adhesion.mu_static={mu}", f"hil.adhesion.mu_dynamic={0.04 / 0.05 * mu!r}"],
         )
     ).run(progress=False)
-    result = fmpy.simulate_fmu(
-        str(hil_fmu),
-        stop_time=1.0,
-        step_size=1e-3,
-        output_interval=1e-3,
-        input=_demand_input(reference),
-        start_values={"mu_static": mu},
-    )
+    result = _replay_demand(hil_fmu, reference, start_values={"mu_static": mu})
     torque = result["torque_real_full[1]"][1:]
     np.testing.assert_allclose(torque, low["torque_real_full"][:, 0], rtol=1e-9, atol=1e-9 * np.max(torque))
     late = reference["time"] > 0.8  # mu = 0.035: the anti-skid holds the torque below the demand
@@ -151,14 +157,8 @@ def test_filter_switch_and_parameters(hil_fmu: Path, reference: dict[str, np.nda
     expected = HilSimulation(
         load_scenario(SCENARIO, [*SHORT_2D, "hil.filter.enabled=false", "hil.initial_omega=145.0"])
     ).run(progress=False)
-    result = fmpy.simulate_fmu(
-        str(hil_fmu),
-        stop_time=1.0,
-        step_size=1e-3,
-        output_interval=1e-3,
-        input=_demand_input(reference),
-        start_values={"filter_enabled": False, "initial_omega": 145.0},
-    )
+    parameters = {"filter_enabled": False, "initial_omega": 145.0}
+    result = _replay_demand(hil_fmu, reference, start_values=parameters)
     for name in ("torque_filtered_full[1]", "omega_ws[3]", "train_velocity"):
         _assert_close(result[name][1:], _per_wheelset(expected, name), name)
     # off: the filtered torque is the estimate itself
@@ -296,9 +296,7 @@ def test_hil_fmu_reproduces_the_3d_run(tmp_path: Path) -> None:
         sim.advance(k * 1e-3)
     reference = sim.record()
     fmu = export_fmu(scenario, "hil", tmp_path / "hil3d.fmu")
-    result = fmpy.simulate_fmu(
-        str(fmu), stop_time=0.1, step_size=1e-3, output_interval=1e-3, input=_demand_input(reference)
-    )
+    result = _replay_demand(fmu, reference, stop=0.1)
     names = [v for v in result.dtype.names if v not in ("time", "sample_time")]
     for name in names:
         _assert_close(result[name][1:], _per_wheelset(reference, name), name)
