@@ -35,6 +35,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 
 
@@ -86,10 +87,7 @@ class AntiSkid:
     """Speed/acceleration OR logic with hysteresis and a rate-limited torque limit."""
 
     def __init__(self, config: AntiSkidConfig, wheel_radius: float, dt: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"AntiSkid: dt must be > 0, got {dt!r}")
-        if not wheel_radius > 0.0:
-            raise ValueError(f"AntiSkid: wheel_radius must be > 0, got {wheel_radius!r}")
+        require_positive("AntiSkid", dt=dt, wheel_radius=wheel_radius)
         self.config = config
         self.radius = wheel_radius
         self.dt = dt

@@ -38,3 +38,12 @@ class Block(Protocol[In, Out]):
     def step(self, u: In) -> Out:
         """Outputs of this sample from the state and ``u``, then the state update (the same as
         ``Out(*self.step_values(*fields of u))``)."""
+
+
+def require_positive(block: str, **values: float) -> None:
+    """Check a block's constructor arguments: each of ``values`` must satisfy ``value > 0``
+    (NaN does not); the first that does not raises ``ValueError("<block>: <name> must be > 0,
+    got <value>")``, in the order given."""
+    for name, value in values.items():
+        if not value > 0.0:
+            raise ValueError(f"{block}: {name} must be > 0, got {value!r}")

@@ -58,6 +58,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 
 APPLY, HOLD, DUMP, REFILL = 0, 1, 2, 3
@@ -149,8 +150,7 @@ class BrakeCylinder:
     """Pressure dynamics with dead time and valve states, and the pressure-to-torque gain."""
 
     def __init__(self, config: BrakeCylinderConfig, dt: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"BrakeCylinder: dt must be > 0, got {dt!r}")
+        require_positive("BrakeCylinder", dt=dt)
         self.config = config
         self.dt = dt
         self._delay = round(config.dead_time / dt)

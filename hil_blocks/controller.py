@@ -61,6 +61,7 @@ from typing import Annotated
 
 from pydantic import Field
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.rig import RigConfig
 from rollerrig.rig_model.base.vehicle import VehicleConfig
@@ -111,8 +112,7 @@ class Controller:
         dt: float,
         radius_ratio: float | None = None,
     ) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"Controller: dt must be > 0, got {dt!r}")
+        require_positive("Controller", dt=dt)
         if radius_ratio is not None and not radius_ratio > 0.0:
             raise ValueError(f"Controller: radius_ratio must be > 0, got {radius_ratio!r}")
         self.config = config

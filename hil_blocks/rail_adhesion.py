@@ -65,6 +65,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from rollerrig.hil_blocks.adhesion import AdhesionConfig
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
@@ -165,8 +166,7 @@ class RailAdhesion:
     def __init__(
         self, config: LineConfig, adhesion: AdhesionConfig, vehicle: VehicleConfig, dt: float
     ) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"RailAdhesion: dt must be > 0, got {dt!r}")
+        require_positive("RailAdhesion", dt=dt)
         self.config = config
         self.dt = dt
         self.offsets = wheelset_offsets(vehicle)

@@ -25,6 +25,7 @@ from typing import Annotated
 
 from pydantic import Field
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 
 
@@ -51,8 +52,7 @@ class TorqueRamp:
     times the live scale factor and within the live cap."""
 
     def __init__(self, config: TorqueRampConfig, dt: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"TorqueRamp: dt must be > 0, got {dt!r}")
+        require_positive("TorqueRamp", dt=dt)
         self.config = config
         self.dt = dt
         self.scale = 1.0

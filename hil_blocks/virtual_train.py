@@ -72,6 +72,7 @@ import numpy as np
 from pydantic import Field
 from scipy.linalg import expm
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
@@ -135,8 +136,7 @@ class VirtualTrain:
     """2D longitudinal train (carbody, 2 bogies, 4 wheelsets) driven by 4 tangential forces."""
 
     def __init__(self, config: VirtualTrainConfig, vehicle: VehicleConfig, dt: float) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"VirtualTrain: dt must be > 0, got {dt!r}")
+        require_positive("VirtualTrain", dt=dt)
         self.config = config
         self.vehicle = vehicle
         self.dt = dt

@@ -44,6 +44,7 @@ from typing import Annotated
 from pydantic import Field
 
 from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import VehicleConfig
 
@@ -87,8 +88,7 @@ class WheelsetBlock:
         vehicle: VehicleConfig,
         dt: float,
     ) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"WheelsetBlock: dt must be > 0, got {dt!r}")
+        require_positive("WheelsetBlock", dt=dt)
         self.config = config
         self.dt = dt
         self.law = AdhesionLaw(adhesion)

@@ -77,6 +77,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
 from rollerrig.rig_model.base.config import StrictModel
 
@@ -132,10 +133,7 @@ class Wsp:
     """The WSP device of one wheelset (module docstring)."""
 
     def __init__(self, config: WspConfig, wheel_radius: float, dt: float, wheelset: int = 0) -> None:
-        if not dt > 0.0:
-            raise ValueError(f"Wsp: dt must be > 0, got {dt!r}")
-        if not wheel_radius > 0.0:
-            raise ValueError(f"Wsp: wheel_radius must be > 0, got {wheel_radius!r}")
+        require_positive("Wsp", dt=dt, wheel_radius=wheel_radius)
         self.config = config
         self.radius = wheel_radius
         self.dt = dt

@@ -10,10 +10,12 @@ once, never advances it. Runs are 3 s (ramp from 0.5 s, adhesion limit ~1 s).
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
+from rollerrig.hil_blocks.block import require_positive
 from rollerrig.hil_blocks.diagram import PER_WHEELSET, ROW_LENGTH, TRAIN, HilConfig, HilDiagram
 from rollerrig.rig_model.base.rig import load_rig
 from rollerrig.rig_model.base.vehicle import load_vehicle
@@ -192,3 +194,11 @@ def test_a_tick_reads_and_drives_the_rig_once_and_never_advances_it(setup) -> No
     assert row[:2] == [0.0, 0.0] and len(row) == ROW_LENGTH == 2 + len(PER_WHEELSET) * 4 + len(TRAIN)
     diagram.tick(1e-3)
     assert spy.calls == ["measure", "apply"] * 2
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-3, float("nan")])
+def test_require_positive_names_the_first_bad_argument(bad: float) -> None:
+    """The blocks' constructor check: ``dt`` and ``wheel_radius`` in the order given, NaN refused."""
+    require_positive("Block", dt=1e-3, wheel_radius=0.4)  # all > 0: no error
+    with pytest.raises(ValueError, match=re.escape(f"Block: wheel_radius must be > 0, got {bad!r}")):
+        require_positive("Block", dt=1e-3, wheel_radius=bad, scale=bad)
