@@ -54,7 +54,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from rollerrig.fmu_ports import fmi_unit
 from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
@@ -251,57 +251,55 @@ class FmuInstance:
         return out
 
 
-class FmuTorqueDemand:
-    """``[hil.torque_demand] kind = "fmu"``: the demand from an FMU (module docstring)."""
+class _FmuStandIn:
+    """What the FMU stand-ins of the blocks share: their :class:`FmuInstance`, ``reset()``, and one
+    step of the block's inputs given in the order of ``PORTS[KIND].inputs`` (the WSP, whose inputs
+    are the wheel speeds by name, builds its own)."""
+
+    KIND: ClassVar[str]
 
     def __init__(self, fmu: FmuInstance) -> None:
         self.fmu = fmu
 
     def reset(self) -> None:
         self.fmu.reset()
+
+    def _step(self, *inputs: float) -> list[float | None]:
+        """:meth:`FmuInstance.step` of ``inputs``, named by the block kind's input ports in order."""
+        return self.fmu.step(dict(zip(PORTS[self.KIND].inputs, inputs, strict=True)))
+
+
+class FmuTorqueDemand(_FmuStandIn):
+    """``[hil.torque_demand] kind = "fmu"``: the demand from an FMU (module docstring)."""
+
+    KIND = "torque_demand"
 
     def step_values(self, t: float) -> float:
         """Demanded torque [N m, full scale] at ``t`` [s]."""
-        return self.fmu.step({"t": t})[0]
+        return self._step(t)[0]
 
 
-class FmuAntiSkid:
+class FmuAntiSkid(_FmuStandIn):
     """``[hil.antiskid] kind = "fmu"``: one wheelset's anti-skid from an FMU (module docstring);
     the speed and acceleration errors and the limit, which an FMU need not give, are NaN."""
 
-    def __init__(self, fmu: FmuInstance) -> None:
-        self.fmu = fmu
-
-    def reset(self) -> None:
-        self.fmu.reset()
+    KIND = "antiskid"
 
     def step_values(
         self, demand_full: float, omega: float, omega_dot: float, velocity: float, acceleration: float
     ) -> tuple[float, int, float, float, float]:
-        torque, sliding = self.fmu.step(
-            {
-                "demand_full": demand_full,
-                "omega": omega,
-                "omega_dot": omega_dot,
-                "velocity": velocity,
-                "acceleration": acceleration,
-            }
-        )
+        torque, sliding = self._step(demand_full, omega, omega_dot, velocity, acceleration)
         nan = float("nan")
         return torque, 0 if sliding is None else round(sliding), nan, nan, nan
 
 
-class FmuController:
+class FmuController(_FmuStandIn):
     """``[hil.controller] kind = "fmu"``: one wheelset's controller from an FMU (module docstring);
     the linear and switching terms, which an FMU need not give, are NaN, the saturation flag
     False; without a ``speed_error`` output the speed error is its definition
     ``omega_ws - omega_hat`` (paper 3.3)."""
 
-    def __init__(self, fmu: FmuInstance) -> None:
-        self.fmu = fmu
-
-    def reset(self) -> None:
-        self.fmu.reset()
+    KIND = "controller"
 
     def step_values(
         self,
@@ -311,30 +309,20 @@ class FmuController:
         omega_hat: float,
         omega_roller: float,
     ) -> tuple[float, float, float, float, bool]:
-        torque, error = self.fmu.step(
-            {
-                "motor_torque_full": motor_torque_full,
-                "tangential_force_full": tangential_force_full,
-                "omega_ws": omega_ws,
-                "omega_hat": omega_hat,
-                "omega_roller": omega_roller,
-            }
-        )
+        inputs = (motor_torque_full, tangential_force_full, omega_ws, omega_hat, omega_roller)
+        torque, error = self._step(*inputs)
         nan = float("nan")
         return torque, nan, nan, omega_ws - omega_hat if error is None else error, False
 
 
-class FmuWsp:
+class FmuWsp(_FmuStandIn):
     """``[hil.wsp] kind = "fmu"``: the WSP of wheelset ``wheelset`` (0-based) from an FMU (module
     docstring); the slip speed and the wheel deceleration, which an FMU need not give, are NaN,
     and so is the reference speed without a ``reference_speed`` output."""
 
     def __init__(self, fmu: FmuInstance, wheelset: int) -> None:
-        self.fmu = fmu
+        super().__init__(fmu)
         self.wheelset = wheelset
-
-    def reset(self) -> None:
-        self.fmu.reset()
 
     def step_values(self, braking: bool, wheel_speeds: Sequence[float]) -> tuple[int, float, float, float]:
         inputs = {f"omega_{j + 1}": w for j, w in enumerate(wheel_speeds)}
