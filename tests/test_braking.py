@@ -10,8 +10,9 @@
 * the smoke scenarios meet their ``[acceptance]`` tables; recovery lifts the trailing
   wheelset's adhesion.
 
-``@pytest.mark.long``: WSP on against WSP off over mu 0.03-0.08 and 100-200 rad/s (full
-``braking_low_adhesion``, about 10 min), and the 3D smoke runs against their tables.
+The 3D smoke runs meet their tables, and the 3D solver of the braking scenarios agrees with
+the implicit reference. ``@pytest.mark.long``: WSP on against WSP off over mu 0.03-0.08 and
+100-190 rad/s (full ``braking_low_adhesion``, about 10 min).
 """
 
 from __future__ import annotations
@@ -190,6 +191,24 @@ def test_the_reference_axle_keeps_the_reference_on_the_train_in_a_synchronous_sl
     with_probe = _reference_error()
     without = _reference_error("hil.wsp.reference_axle=none")
     assert with_probe <= 0.08 < 0.15 <= without, (with_probe, without)
+
+
+def test_braking_3d_fast_path_matches_the_implicit_reference() -> None:
+    """The braking scenarios' solver (RK44 at 0.5 ms, stable near rest with the contact's
+    low-speed creep regularisation) against generalized-alpha at 0.2 ms on the same 3D run, the
+    first 3 s of braking from 15 rad/s, every creepage on the regularised branch: the train
+    speed agrees to 1e-4 relative (measured 4e-6) and the virtual wheel speeds to 1 % of their
+    initial value (measured 0.3 %, the WSP switching a tick apart)."""
+    common = ["backend=3d", "duration=3.0", "metrics.window=[0.0, 3.0]"]
+    runs = []
+    for solver in ([], ['solver.kind="implicit"', "solver.step=2e-4"]):
+        sim = HilSimulation(load_scenario("braking_low_adhesion_smoke", [*common, *solver]))
+        runs.append(sim.run(progress=False))
+        assert sim.failure is None, sim.failure
+    fast, reference = runs
+    assert fast["train_velocity"][-1] == pytest.approx(reference["train_velocity"][-1], rel=1e-4)
+    omega0 = float(reference["omega_ws"][0, 0])
+    assert np.max(np.abs(fast["omega_ws"] - reference["omega_ws"])) <= 0.01 * omega0
 
 
 @pytest.mark.parametrize("name", [f"{n}_smoke" for n in BRAKING])

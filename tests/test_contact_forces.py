@@ -137,6 +137,28 @@ def test_small_longitudinal_creepage_is_kalker_linear() -> None:
     assert tiny.tangential_long / 1e-10 == pytest.approx(-f11, rel=1e-5)
 
 
+@pytest.mark.parametrize("v_min", [None, 1.0])
+def test_below_the_rolling_speed_floor_the_creepage_is_slip_over_the_floor(v_min: float | None) -> None:
+    """Low-speed creep regularisation: at a rolling speed V below the floor V_min the creepage
+    is the slip velocity over V_min, ``xi = dv / V_min = xi_true V / V_min`` (so the creep force
+    is a viscous friction f11 dv / V_min), above it the plain ``dv / V``; the default floor is
+    4 m/s (``DEFAULT_MIN_ROLLING_SPEED``, typed in here from its derivation)."""
+    floor = 4.0 if v_min is None else v_min
+    kwargs = {} if v_min is None else {"min_rolling_speed": v_min}
+    xi_true, mu = 1e-5, 0.3
+    for speed in (0.25 * floor, 0.5 * floor, 2.0 * floor):
+        omega = speed / (R - DELTA / 2.0)  # the roller's surface speed at the contact
+        wheel, roller = _motions(omega * (1.0 + xi_true / 2.0) / (1.0 - xi_true / 2.0), roller_spin=omega)
+        w = contact_wrench(_contact(), wheel, roller, MATERIAL, mu=mu, **kwargs)
+        mean_speed = speed / (1.0 - xi_true / 2.0)  # of wheel and roller
+        expected_xi = xi_true * min(mean_speed / floor, 1.0)
+        assert w.creepage_long == pytest.approx(expected_xi, rel=1e-9), speed
+        f11 = G * w.semi_axis_a * w.semi_axis_b * _c11_circle_nu025()
+        assert w.tangential_long == pytest.approx(
+            -_she_reference(f11 * expected_xi, mu * w.normal_force), rel=1e-9
+        )
+
+
 def test_driven_wheel_pushes_roller_forward() -> None:
     # wheel surface faster than the roller surface (traction): the wheel receives a backward force
     # (against its surface motion, +x here), the roller is driven in its sense of rotation
