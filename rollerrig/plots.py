@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollerrig.braking_plots import plot_braking
 from rollerrig.scenario import Scenario
 from rollerrig.spectrum import psd_floor, segment_seconds, welch_psd
 
@@ -81,6 +82,8 @@ def plot_run(out_dir: Path, scenario: Scenario, record: dict[str, np.ndarray]) -
                 f"{cfg.name}: wheelset lateral displacements (paper Fig. 13)",
             )
         )
+    if cfg.hil.brake.enabled:
+        paths.append(plot_braking(out_dir / "braking.png", scenario, record))
     return paths
 
 

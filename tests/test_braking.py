@@ -272,3 +272,16 @@ def test_the_braking_figure_reads_the_speeds_in_m_per_s_and_km_per_h(tmp_path: P
     assert kmh.get_ylim() == pytest.approx(tuple(3.6 * v for v in speeds.get_ylim()), rel=1e-12)
     plt.close(fig)
     assert plot_braking(tmp_path / "braking.png", sim.scenario, rec).stat().st_size > 10_000
+    # a run's plots include it when the brake is on, and not in a traction run
+    assert (tmp_path / "run" / "braking.png") in _plot_run_files(tmp_path / "run", sim.scenario, rec)
+    traction = load_scenario("scenario2_imbalance_filter_smoke", ["backend=2d"])
+    assert not traction.config.hil.brake.enabled
+    names = [p.name for p in _plot_run_files(tmp_path / "traction", traction, rec)]
+    assert "braking.png" not in names and "torque.png" in names
+
+
+def _plot_run_files(out: Path, scenario, record: dict) -> list[Path]:
+    from rollerrig.plots import plot_run
+
+    out.mkdir()
+    return plot_run(out, scenario, record)
