@@ -141,6 +141,7 @@ class Wsp:
         self._k_a = dt / (config.tau_a + dt)  # backward-Euler first-order filter gain
         self._k_train = dt / (0.5 + dt)  # the train-deceleration estimate, 0.5 s
         self._probes = config.reference_axle == wheelset  # this device is the reference axle's
+        self._probe_times = (config.probe_time_min, config.probe_time_max)
         self.reset()
 
     def reset(self) -> None:
@@ -231,7 +232,8 @@ class Wsp:
                 return None
             self._probe = 0.0
         self._probe += dt
-        if not ((self._probe >= c.probe_time_min and a_w < 0.0) or self._probe >= c.probe_time_max):
+        shortest, longest = self._probe_times
+        if not ((self._probe >= shortest and a_w < 0.0) or self._probe >= longest):
             self._state = DUMP
             return DUMP
         if self._last_sync is not None:  # the mean train deceleration between two probe ends

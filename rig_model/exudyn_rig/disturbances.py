@@ -148,5 +148,5 @@ class ParameterFactors:
             inertia={name: body(name, "inertia") for name in bodies},
             stiffness={name: element(stiffness, name, "k") for name in elements},
             damping={name: element(damping, name, "c") for name in elements},
-            contact=given.contact.model_dump(),
+            contact={name: getattr(given.contact, name) for name in type(given.contact).model_fields},
         )
