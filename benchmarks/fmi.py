@@ -10,8 +10,8 @@ included), and the ``--part rig`` FMU at 1 sample (commands zero).
 Import: the wall time of one step of a torque-demand block (set inputs, read outputs,
 ``doStep``; 2000 steps from a reset), built-in against an FMU block of a pythonfmu torque ramp
 (Python behind the FMI C API) and of the Reference FMU ``Stair`` (C, built from
-``tests/reference_fmus`` with CMake): the difference is the import overhead per HIL tick; and
-whole runs with each demand block. Each variant ``--repeat`` times, interleaved; the minimum is
+``tests/third_party/reference_fmus`` with CMake): the difference is the import overhead per HIL
+tick; and whole runs with each demand block. Each variant ``--repeat`` times, interleaved; the minimum is
 printed (a shared machine's load only ever adds)::
 
     .venv/bin/python benchmarks/fmi.py [--scenario scenario2_imbalance_filter_smoke] [--backend 2d]
@@ -45,7 +45,7 @@ from rollerrig.rig_model.base.config import read_toml
 from rollerrig.scenario import load_scenario, resolve_scenario_path
 from rollerrig.simulation import HilSimulation
 
-REFERENCE_FMUS = Path(__file__).resolve().parent.parent / "tests" / "reference_fmus"
+REFERENCE_FMUS = Path(__file__).resolve().parent.parent / "tests" / "third_party" / "reference_fmus"
 RAMP = """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 

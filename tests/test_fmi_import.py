@@ -4,14 +4,16 @@ References: a pythonfmu FMU re-implementing the paper's torque ramp (section 4) 
 run as the built-in :class:`rollerrig.hil_blocks.torque_demand.TorqueRamp` with the same parameters; an
 anti-skid FMU wrapping the built-in :class:`rollerrig.hil_blocks.antiskid.AntiSkid` (direct feedthrough
 through its getters) gives the built-in run; the Modelica Reference FMU ``Stair``, built here
-from its vendored C sources with CMake (``tests/reference_fmus``), gives its documented output
-``Stair_out.csv`` as the torque demand. Each bad-FMU case gives its one message.
+from its vendored C sources with CMake (``tests/third_party/reference_fmus``, upstream's files
+unchanged: their git blob ids are checked against ``UPSTREAM.sha1``), gives its documented
+output ``Stair_out.csv`` as the torque demand. Each bad-FMU case gives its one message.
 
 2D Scenario 2 smoke (imbalance stand-in, noise, filter bank) shortened to 1 s.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import shutil
@@ -39,7 +41,7 @@ from rollerrig.simulation import HilSimulation  # noqa: E402
 
 SCENARIO = "scenario2_imbalance_filter_smoke"
 SHORT = {"backend": "2d", "duration": 1.0, "metrics": {"window": [0.5, 1.0]}}
-REFERENCE_FMUS = Path(__file__).parent / "reference_fmus"
+REFERENCE_FMUS = Path(__file__).parent / "third_party" / "reference_fmus"
 
 RAMP_SCRIPT = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -253,6 +255,22 @@ def stair_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
         z.write(REFERENCE_FMUS / "Stair" / "FMI2.xml", "modelDescription.xml")
         z.write(build / "Stair.so", "binaries/linux64/Stair.so")
     return fmu
+
+
+def test_vendored_reference_fmu_sources_are_upstream_unchanged() -> None:
+    """Every vendored file has the git blob id upstream's tree gives it at the recorded commit
+    (``sha1(b"blob <size>\\0" + content)``, what ``git hash-object`` prints), and no other source
+    or header stands beside them but our ``CMakeLists.txt``."""
+    manifest = REFERENCE_FMUS / "UPSTREAM.sha1"
+    expected = dict(
+        reversed(line.split()) for line in manifest.read_text().splitlines() if not line.startswith("#")
+    )
+    for name, blob_id in expected.items():
+        content = (REFERENCE_FMUS / name).read_bytes()
+        assert hashlib.sha1(b"blob %d\0" % len(content) + content).hexdigest() == blob_id, name
+    ours = {"CMakeLists.txt", "README.md", "UPSTREAM.sha1"}
+    present = {p.relative_to(REFERENCE_FMUS).as_posix() for p in REFERENCE_FMUS.rglob("*") if p.is_file()}
+    assert present == set(expected) | ours
 
 
 def _scenario_file(

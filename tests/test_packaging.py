@@ -37,12 +37,12 @@ INSTALLED = {
     "rollerrig.data": "data",
 }
 BARE = ("rig_model", "hil_blocks", "dashboard", "rollerrig_data")  # rename_namespace: keep
-#: the project's Python files: the packages, the tests (not the vendored FMU sources), the benchmarks
+#: the project's Python files: the packages, the tests (not the vendored third-party sources), the benchmarks
 PROJECT_FILES = sorted(
     p
     for folder in ("rig_model", "hil_blocks", "dashboard", "data", "rollerrig", "tests", "benchmarks")
     for p in (ROOT / folder).rglob("*.py")
-    if "__pycache__" not in p.parts and "reference_fmus" not in p.parts
+    if "__pycache__" not in p.parts and "third_party" not in p.parts
 )
 
 
