@@ -69,6 +69,17 @@ def _sweep_file(tmp_path: Path, name: str, duration: float, values: list[float],
     return path
 
 
+def _sweep_file_3d(tmp_path: Path, name: str, scenario: str, table: str) -> Path:
+    """A campaign of ``scenario`` on its own (3D) backend, 0.05 s a run with the metrics over the
+    whole run; ``table`` its ``[grid]`` or ``[montecarlo]`` table (TOML text)."""
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        f'name = "{name}"\nscenario = "{scenario}"\n'
+        f'set = ["duration=0.05", "metrics.window=[0.0, 0.05]"]\n{table}'
+    )
+    return path
+
+
 def _finished(out: Path) -> list[dict]:
     """run.json of every finished run folder (not the hidden ones being written)."""
     runs = out / RUNS_DIR
@@ -227,14 +238,10 @@ def test_failing_runs_are_recorded_and_the_campaign_goes_on(
     # passband_ratio 10: the filter bank's lowest band-pass would let the slow torque through
     # (a bad combination found when the model is built); max_lateral_displacement 1e-7 m: the 3D
     # solver's divergence guard stops the run at once (Gy(t0) = 0.6 mm)
-    text = (
-        'name = "failing"\nscenario = "scenario1_hunting_smoke"\n'
-        'set = ["duration=0.05", "metrics.window=[0.0, 0.05]"]\n'
-        '[grid]\n"hil.filter.passband_ratio" = [2.0, 10.0]\n'
-        '"solver.max_lateral_displacement" = [1e-7, 0.02]\n'
+    table = (
+        '[grid]\n"hil.filter.passband_ratio" = [2.0, 10.0]\n"solver.max_lateral_displacement" = [1e-7, 0.02]'
     )
-    path = tmp_path / "failing.toml"
-    path.write_text(text)
+    path = _sweep_file_3d(tmp_path, "failing", "scenario1_hunting_smoke", table)
     out = tmp_path / "out"
     result = run_campaign(load_sweep(path), out, client=local_client, progress=False)
     assert result.ran == 4 and result.failed == 3 and not result.all_complete
@@ -451,13 +458,8 @@ def test_montecarlo_table_records_every_drawn_factor(local_client: Client, tmp_p
     every body (mass, inertias) and every suspension element (stiffness, damping, per direction),
     and each is the ratio of the run's rig parameter to the nominal one (the scaled parameters
     built from the run's own config.toml with and without the uncertainty), not only the seed."""
-    text = (
-        'name = "mc_factors"\nscenario = "scenario2_imbalance_filter_smoke"\n'
-        'set = ["duration=0.05", "metrics.window=[0.0, 0.05]"]\n'
-        "[montecarlo]\ncount = 2\nseed = 23\nmass_std = 0.05\nstiffness_std = 0.1\ndamping_std = 0.1\n"
-    )
-    path = tmp_path / "mc_factors.toml"
-    path.write_text(text)
+    table = "[montecarlo]\ncount = 2\nseed = 23\nmass_std = 0.05\nstiffness_std = 0.1\ndamping_std = 0.1\n"
+    path = _sweep_file_3d(tmp_path, "mc_factors", "scenario2_imbalance_filter_smoke", table)
     out = tmp_path / "out"
     result = run_campaign(load_sweep(path), out, client=local_client, progress=False)
     assert result.all_complete
