@@ -256,15 +256,12 @@ def test_the_3d_rig_starts_rolling_at_the_speed_the_hil_loop_starts_from() -> No
     ``w_hat = -kappa w_rm`` then equals the wheelset blocks' w0): no speed error at t = 0 (it
     was w0 (1 - r_c / R_c) = -0.31 rad/s for S1002 on UIC60), and without the lateral offset no
     torque transient and no anti-skid entry with nothing demanded."""
-    from rollerrig.simulation import HilSimulation
+    from scenario_runs import run_scenario
 
-    scenario = load_scenario(
+    scenario, sim, rec = run_scenario(
         "scenario1_hunting_smoke",
         ["duration=0.2", "metrics.window=[0.0, 0.2]", "disturbances.bogie_offset_y=0.0"],
     )
-    sim = HilSimulation(scenario)
-    rec = sim.run(progress=False)
-    assert sim.failure is None
     eq = sim.model.equilibrium
     w0 = scenario.config.hil.initial_omega
     np.testing.assert_allclose(eq.roller_speed * eq.radius_ratio, -w0, rtol=1e-12)

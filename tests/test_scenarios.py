@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scenario_runs import run_scenario
 
 from rollerrig.metrics import check_acceptance, compute_metrics, run_criteria
 from rollerrig.results import write_results
 from rollerrig.rig_model.virtual_rig import synthetic_imbalance
-from rollerrig.scenario import load_scenario
 from rollerrig.simulation import HilSimulation
 
 FULL = (
@@ -46,10 +46,7 @@ OUT_OF_ROUND = ("scenario2_polygon_synchronous", "scenario2_wheel_flat_synchrono
 
 
 def _run(name: str, overrides: list[str]) -> tuple[dict, dict, HilSimulation]:
-    scenario = load_scenario(name, overrides)
-    sim = HilSimulation(scenario)
-    rec = sim.run(progress=False)
-    assert sim.failure is None, sim.failure
+    scenario, sim, rec = run_scenario(name, overrides)
     return compute_metrics(rec, scenario, sim.realtime_factor), rec, sim
 
 
@@ -104,13 +101,10 @@ def test_scenario2_filter_removes_the_imbalance(smoke_2d) -> None:
 
 
 def test_short_3d_run_through_the_runner(tmp_path: Path) -> None:
-    scenario = load_scenario(
+    scenario, sim, rec = run_scenario(
         "scenario1_hunting_smoke",
         ["duration=0.03", "metrics.window=[0.0, 0.03]", "metrics.gy_final_span=0.01"],
     )
-    sim = HilSimulation(scenario)
-    rec = sim.run(progress=False)
-    assert sim.failure is None
     metrics = write_results(tmp_path, scenario, rec, sim.realtime_factor)
     assert (tmp_path / "lateral_displacement.png").stat().st_size > 0
     saved = json.loads((tmp_path / "metrics.json").read_text())
@@ -124,10 +118,7 @@ def test_short_3d_run_through_the_runner(tmp_path: Path) -> None:
 def _run_3d(name: str, out: Path) -> tuple[dict, list[dict]]:
     """A scenario as shipped on the 3D backend: its metrics (files in ``out``) and the rows of
     its ``[acceptance]`` table."""
-    scenario = load_scenario(name)
-    sim = HilSimulation(scenario)
-    rec = sim.run(progress=False)
-    assert sim.failure is None, sim.failure
+    scenario, sim, rec = run_scenario(name)
     metrics = write_results(out, scenario, rec, sim.realtime_factor)
     return metrics, check_acceptance(metrics, scenario.config.acceptance.model_dump())
 
