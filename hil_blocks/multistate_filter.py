@@ -168,15 +168,30 @@ class DisturbanceFilter(ABC):
     (:class:`MultiStateFilter`) or the synchronous canceller. A filter implements ``reset``,
     ``set_enabled`` and ``step_values`` (one sequence per :class:`FilterInput` field, one
     :class:`FilterOutput` tuple per channel; :mod:`rollerrig.hil_blocks.block`); ``step`` and ``step_all``
-    on records follow from it."""
+    on records follow from it. The on/off switch (``set_enabled``) and the channel count check of
+    ``step_values`` are the same for every filter and live here."""
+
+    channels: int
+    """Wheelsets served, one input of each ``step_values`` sequence per channel."""
+    enabled: bool
+    """Whether the estimate is subtracted (True) or ``C~`` passes through (False)."""
 
     @abstractmethod
     def reset(self) -> None:
         """Back to the initial state."""
 
-    @abstractmethod
     def set_enabled(self, enabled: bool) -> None:
-        """Subtract the disturbance estimate (True) or pass ``C~`` through (False)."""
+        """Subtract the disturbance estimate (True) or pass ``C~`` through (False); the filter
+        keeps running either way (its state follows ``C~``), so that switching it on later starts
+        from a settled estimate."""
+        self.enabled = bool(enabled)
+
+    def _check_channels(self, torques_full: Sequence[float]) -> None:
+        """ValueError unless ``step_values`` was given one torque per channel."""
+        if len(torques_full) != self.channels:
+            raise ValueError(
+                f"{type(self).__name__}.step_all: {self.channels} channels, got {len(torques_full)} inputs"
+            )
 
     @abstractmethod
     def step_values(
@@ -485,26 +500,15 @@ class MultiStateFilter(DisturbanceFilter):
         """Zero the state of every band-pass."""
         self._bank.reset()
 
-    def set_enabled(self, enabled: bool) -> None:
-        """Subtract the selected band's output (True) or pass ``C~`` through (False); the bank
-        keeps running either way."""
-        self.enabled = bool(enabled)
-
     def step_values(
-        self,
-        torques_full: Sequence[float],
-        omegas: Sequence[float],
-        roller_angles: Sequence[float],
-        reference_torques_full: Sequence[float],
+        self, torques_full: Sequence[float], omegas: Sequence[float], *_unused: Sequence[float]
     ) -> list[tuple[float, float, int, float, float]]:
         """:meth:`step_all` on plain floats, one value per channel in each argument (the fields of
-        :class:`FilterInput`; the bank uses neither the roller angles nor the reference torques);
-        per channel the fields of :class:`FilterOutput` in order, ``(torque_filtered,
-        disturbance, band, amplitude, phase)``."""
-        if len(torques_full) != self.channels:
-            raise ValueError(
-                f"MultiStateFilter.step_all: {self.channels} channels, got {len(torques_full)} inputs"
-            )
+        :class:`FilterInput` in order; the bank uses neither the roller angles nor the reference
+        torques, the last two); per channel the fields of :class:`FilterOutput` in order,
+        ``(torque_filtered, disturbance, band, amplitude, phase)``; the selected band's output is
+        subtracted while :attr:`enabled`."""
+        self._check_channels(torques_full)
         for torque, omega in zip(torques_full, omegas, strict=True):
             if not (math.isfinite(torque) and math.isfinite(omega)):
                 raise ValueError(

@@ -203,11 +203,6 @@ class SynchronousCanceller(DisturbanceFilter):
         self._x = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
         self._u = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
 
-    def set_enabled(self, enabled: bool) -> None:
-        """Subtract the estimated disturbance (True) or pass ``C~`` through (False); the
-        estimate keeps tracking either way."""
-        self.enabled = bool(enabled)
-
     def step_values(
         self,
         torques_full: Sequence[float],
@@ -217,11 +212,9 @@ class SynchronousCanceller(DisturbanceFilter):
     ) -> list[tuple[float, float, int, float, float]]:
         """:meth:`step_all` on plain floats, one value per channel in each argument (the fields of
         :class:`FilterInput`); per channel the fields of :class:`FilterOutput` in order,
-        ``(torque_filtered, disturbance, band, amplitude, phase)``."""
-        if len(torques_full) != self.channels:
-            raise ValueError(
-                f"SynchronousCanceller.step_all: {self.channels} channels, got {len(torques_full)} inputs"
-            )
+        ``(torque_filtered, disturbance, band, amplitude, phase)``; the estimate is subtracted
+        while :attr:`enabled` and keeps tracking either way."""
+        self._check_channels(torques_full)
         harmonics, alpha, beta = self.config.harmonics, self._alpha, self._beta
         half_gain, inv_w2, enabled = 0.5 * harmonics * alpha, self._inv_w2, self.enabled
         out = []

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from rollerrig.hil_blocks.multistate_filter import NO_BAND, FilterInput
+from rollerrig.hil_blocks.multistate_filter import NO_BAND, DisturbanceFilter, FilterInput, MultiStateFilter
 from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, SynchronousCancellerConfig
 
 DT = 1e-3
@@ -235,3 +235,14 @@ def test_bad_config_and_inputs_are_rejected() -> None:
         c.step_all([FilterInput(0.0, 150.0)])
     with pytest.raises(ValueError, match="non-finite"):
         c.step_all([FilterInput(float("inf"), 150.0), FilterInput(0.0, 150.0)])
+
+
+@pytest.mark.parametrize("kind", [MultiStateFilter, SynchronousCanceller])
+def test_each_filter_refuses_a_torque_count_other_than_its_channels(kind: type[DisturbanceFilter]) -> None:
+    """The check both filters share (``DisturbanceFilter``): three torques for two channels are
+    refused with the filter's own name; two are taken."""
+    f = kind(dt=DT, channels=2)
+    values = ([1.0, 2.0, 3.0], [150.0] * 3, [0.0] * 3, [0.0] * 3)
+    with pytest.raises(ValueError, match=rf"^{kind.__name__}\.step_all: 2 channels, got 3 inputs$"):
+        f.step_values(*values)
+    assert len(f.step_values(*(v[:2] for v in values))) == 2
