@@ -120,9 +120,10 @@ class AntiSkidBlock(Protocol):
     def reset(self) -> None: ...
 
     def step_values(
-        self, demand_full: float, omega: float, omega_dot: float, velocity: float, acceleration: float
+        self, demand_full: float, omega: float, omega_dot: float, velocity: float, acceleration: float, /
     ) -> tuple[float, int, float, float, float]:
-        """``(torque_full, sliding, speed_error, acceleration_error, torque_limit_full)``."""
+        """``(torque_full, sliding, speed_error, acceleration_error, torque_limit_full)``; the
+        diagram passes the inputs by position."""
 
 
 class ControllerBlock(Protocol):
@@ -137,9 +138,10 @@ class ControllerBlock(Protocol):
         omega_ws: float,
         omega_hat: float,
         omega_roller: float,
+        /,
     ) -> tuple[float, float, float, float, bool]:
         """``(roller_torque_scaled, linear_term_scaled, switching_term_scaled, speed_error,
-        saturated)``."""
+        saturated)``; the diagram passes the inputs by position."""
 
 
 class WspBlock(Protocol):

@@ -285,12 +285,16 @@ class FmuAntiSkid(_FmuStandIn):
 
     KIND = "antiskid"
 
-    def step_values(
-        self, demand_full: float, omega: float, omega_dot: float, velocity: float, acceleration: float
-    ) -> tuple[float, int, float, float, float]:
-        torque, sliding = self._step(demand_full, omega, omega_dot, velocity, acceleration)
+    def step_values(self, *inputs: float) -> tuple[float, int, float, float, float]:
+        """One tick of the inputs of :class:`rollerrig.hil_blocks.diagram.AntiSkidBlock` (the
+        ports ``PORTS["antiskid"].inputs``, in order): its outputs."""
+        torque, sliding = self._step(*inputs)
         nan = float("nan")
         return torque, 0 if sliding is None else round(sliding), nan, nan, nan
+
+
+#: where the controller's ``omega_ws`` and ``omega_hat`` stand among its inputs
+_OMEGA_WS, _OMEGA_HAT = (list(PORTS["controller"].inputs).index(port) for port in ("omega_ws", "omega_hat"))
 
 
 class FmuController(_FmuStandIn):
@@ -301,18 +305,14 @@ class FmuController(_FmuStandIn):
 
     KIND = "controller"
 
-    def step_values(
-        self,
-        motor_torque_full: float,
-        tangential_force_full: float,
-        omega_ws: float,
-        omega_hat: float,
-        omega_roller: float,
-    ) -> tuple[float, float, float, float, bool]:
-        inputs = (motor_torque_full, tangential_force_full, omega_ws, omega_hat, omega_roller)
+    def step_values(self, *inputs: float) -> tuple[float, float, float, float, bool]:
+        """One tick of the inputs of :class:`rollerrig.hil_blocks.diagram.ControllerBlock` (the
+        ports ``PORTS["controller"].inputs``, in order): its outputs."""
         torque, error = self._step(*inputs)
         nan = float("nan")
-        return torque, nan, nan, omega_ws - omega_hat if error is None else error, False
+        if error is None:
+            error = inputs[_OMEGA_WS] - inputs[_OMEGA_HAT]
+        return torque, nan, nan, error, False
 
 
 class FmuWsp(_FmuStandIn):

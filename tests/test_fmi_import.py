@@ -31,7 +31,7 @@ pytest.importorskip("fmpy")
 pythonfmu = pytest.importorskip("pythonfmu")
 
 from rollerrig.cli import main  # noqa: E402
-from rollerrig.fmu_block import FmuInstance, FmuTorqueDemand, unzip_fmu  # noqa: E402
+from rollerrig.fmu_block import FmuController, FmuInstance, FmuTorqueDemand, unzip_fmu  # noqa: E402
 from rollerrig.hil_blocks.fmu_config import FmuBlockConfig  # noqa: E402
 from rollerrig.metrics import compute_metrics  # noqa: E402
 from rollerrig.results import to_toml  # noqa: E402
@@ -363,6 +363,33 @@ def test_controller_fmu_gives_the_built_in_run(tmp_path: Path) -> None:
         np.testing.assert_array_equal(record[name], reference[name], err_msg=name)
     assert _metrics(sim, record) == _metrics(ref_sim, reference)
     assert np.ptp(reference["roller_torque_scaled"][:, 0]) > 0.1  # the controller acted (N m, scaled)
+
+
+class _RecordingFmu:
+    """A stand-in :class:`FmuInstance`: records the inputs by port, gives fixed outputs."""
+
+    def __init__(self, outputs: list[float | None]) -> None:
+        self.outputs, self.inputs = outputs, {}
+
+    def step(self, inputs: dict[str, float]) -> list[float | None]:
+        self.inputs = inputs
+        return self.outputs
+
+
+@pytest.mark.parametrize(("error_output", "speed_error"), [(None, 150.5 - 149.25), (0.125, 0.125)])
+def test_controller_stand_in_names_its_inputs_by_port(error_output: float | None, speed_error: float) -> None:
+    """The inputs go to the FMU by the ports' names in order; without a ``speed_error`` output
+    the speed error is its definition ``omega_ws - omega_hat`` (paper 3.3), with one the FMU's."""
+    fmu = _RecordingFmu([7.5, error_output])
+    out = FmuController(fmu).step_values(2000.0, 4300.0, 150.5, 149.25, -150.0)
+    assert fmu.inputs == {
+        "motor_torque_full": 2000.0,
+        "tangential_force_full": 4300.0,
+        "omega_ws": 150.5,
+        "omega_hat": 149.25,
+        "omega_roller": -150.0,
+    }
+    assert out[0] == 7.5 and math.isnan(out[1]) and math.isnan(out[2]) and out[3:] == (speed_error, False)
 
 
 @pytest.fixture(scope="module")
