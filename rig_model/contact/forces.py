@@ -29,9 +29,9 @@ For one contact point found by :func:`rollerrig.rig_model.contact.detect_contact
 The force on the wheel is ``F = N n + Tx t_long + Ty t_lat`` (roller frame), applied at ``P`` with
 the spin moment ``M_sp n``; the roller receives ``-F`` and ``-M_sp n`` at the same point.
 
-The maths is the compiled :func:`rollerrig.rig_model.contact.kernels.forces.wrench` (the one implementation);
-this module checks the parameters, turns a kernel status into a ValueError naming the bad input
-and builds the :class:`ContactWrench`. Timings: ``benchmarks/contact.py``.
+The maths is the compiled :func:`rollerrig.rig_model.contact.kernels.forces.wrench_into` (the one
+implementation); this module checks the parameters, turns a kernel status into a ValueError
+naming the bad input and builds the :class:`ContactWrench`. Timings: ``benchmarks/contact.py``.
 """
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ class ContactWrench:
 
     @classmethod
     def from_row(cls, row: np.ndarray) -> ContactWrench:
-        """The wrench of one :func:`rollerrig.rig_model.contact.kernels.forces.wrench` output row."""
+        """The wrench of one :func:`rollerrig.rig_model.contact.kernels.forces.wrench_into` output row."""
         v = row.tolist()
         return cls(row[0:3], row[3:6], row[6:9], *v[9:18], row[18:21])
 
@@ -190,8 +190,9 @@ def contact_wrench(
     )  # fmt: skip
     try:  # the kernel checks shapes and finiteness itself (status); types it cannot take raise
         kw, kr = contact.curvature_wheel, contact.curvature_roller
-        out = force_kernel.wrench(
-            contact.p_wheel, contact.p_roller, contact.normal, contact.tangent_long, contact.tangent_lat,
+        out = np.empty(force_kernel.N_WRENCH_OUT)
+        force_kernel.wrench_into(
+            out, contact.p_wheel, contact.p_roller, contact.normal, contact.tangent_long, contact.tangent_lat,
             wheel_motion.origin, wheel_motion.velocity, wheel_motion.angular_velocity,
             roller_motion.origin, roller_motion.velocity, roller_motion.angular_velocity,
             contact.penetration, kw[0], kw[1], kr[0], kr[1], *params,

@@ -69,7 +69,7 @@ class RigContactResult:
     ``pair_loads`` (4, 9) the force on the wheel, the moment on the wheel and the moment on the
     roller of each pair (columns ``contact_kernel.PAIR_*``), ``contact_count`` (4,) and
     ``contact_values`` (4, capacity, ``rollerrig.rig_model.contact.kernels.forces.N_WRENCH_OUT``) the rows of
-    ``kernels.forces.wrench`` by ``y_w`` (normal and tangential forces, creepages, point, ...);
+    ``kernels.forces.wrench_into`` by ``y_w`` (normal and tangential forces, creepages, point, ...);
     ``pairs`` is then built from them on first access. The arrays are None for a result made
     from ``pairs``. Read-only by convention (as the frozen dataclass it replaces).
     """

@@ -2,7 +2,7 @@
 :mod:`rollerrig.rig_model.contact.forces`, :mod:`rollerrig.rig_model.contact.hertz` and
 :mod:`rollerrig.rig_model.contact.kalker`.
 
-:func:`wrench`: creepages from the rigid-body velocities at the contact point, the Hertz patch
+:func:`wrench_into`: creepages from the rigid-body velocities at the contact point, the Hertz patch
 (:func:`hertz_patch`, the spline of :mod:`rollerrig.rig_model.contact.hertz`), Kalker's linear
 coefficients (:func:`creep_coefficients`, the table of :mod:`rollerrig.rig_model.contact.kalker`) and the
 Shen-Hedrick-Elkins saturation (:func:`she_saturation`).
@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import float64, literal_unroll, njit
+from numba import float64, literal_unroll, njit, void
 
 Arr = np.ndarray
 
@@ -30,7 +30,7 @@ Arr = np.ndarray
 # Contact forces (paper eqs (13)-(15))
 # ---------------------------------------------------------------------------------------------
 
-#: Output of :func:`wrench`: ``force_on_wheel (3), moment_on_wheel (3), moment_on_roller (3),
+#: Output of :func:`wrench_into`: ``force_on_wheel (3), moment_on_wheel (3), moment_on_roller (3),
 #: N, Tx, Ty, M_sp, xi, eta, phi, a, b, point (3)``, then a status: 0 ok, 1 non-finite input,
 #: 2 Hertz or Kalker input out of range, 3 a vector not of size 3 (the caller raises the error).
 N_WRENCH_OUT = 22
@@ -169,10 +169,11 @@ def she_saturation(linear_resultant: float, saturation_force: float) -> float:
 
 
 _VEC = float64[:]
-_WRENCH_SIGNATURE = float64[::1](*(_VEC,) * 11, *(float64,) * 11, float64[::1], float64[::1], float64)
+#: the one signature (the Python face's type gate: what it cannot take raises TypeError)
+_WRENCH_SIGNATURE = void(float64[::1], *(_VEC,) * 11, *(float64,) * 11, float64[::1], float64[::1], float64)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(_WRENCH_SIGNATURE, cache=True, error_model="numpy")
 def wrench_into(
     out: np.ndarray,
     p_wheel: np.ndarray,
@@ -201,7 +202,17 @@ def wrench_into(
     kalker_table: np.ndarray,
     min_curvature_ratio: float,
 ) -> None:
-    """:func:`wrench` into ``out`` (``N_WRENCH_OUT`` values, overwritten)."""
+    """Force and moments of one contact into ``out`` (``N_WRENCH_OUT`` values, overwritten), for
+    ``rollerrig.rig_model.contact.forces.contact_wrench`` and the rig's pair kernel: the contact's
+    vectors and the motions (float64 arrays of size 3, roller frame), penetration and curvatures,
+    ``mu, damping, V_min, E*, G, nu``, the Hertz and Kalker tables and ``hertz.MIN_CURVATURE_RATIO``.
+
+    Creepages: ``dv = v_wheel(P) - v_roller(P)`` at the mid point ``P`` of the two contact
+    points, ``V = max((|v_wheel.t_long| + |v_roller.t_long|) / 2, V_min)``,
+    ``xi = dv.t_long / V``, ``eta = dv.t_lat / V``, ``phi = (omega_w - omega_r).n / V``; Kalker
+    (eq. (14)) ``Tx* = -f11 xi``, ``Ty* = -f22 eta - s f23 phi``, ``M_sp* = s f23 eta - f33 phi``
+    with ``s = +1`` when (rolling direction, t_lat, n) is right-handed; SHE saturation (eq. (15))
+    of the resultant to ``mu N``, the same factor on ``M_sp``."""
     out[:] = 0.0
     vectors = (
         p_wheel, p_roller, normal, tangent_long, tangent_lat, wheel_origin, wheel_velocity, wheel_omega,
@@ -284,51 +295,3 @@ def wrench_into(
     out[9], out[10], out[11], out[12] = n_force, t_long, t_lat, m_spin
     out[13], out[14], out[15], out[16], out[17] = xi, eta, phi, a, b
     return
-
-
-@njit(_WRENCH_SIGNATURE, cache=True, error_model="numpy")
-def wrench(
-    p_wheel: np.ndarray,
-    p_roller: np.ndarray,
-    normal: np.ndarray,
-    tangent_long: np.ndarray,
-    tangent_lat: np.ndarray,
-    wheel_origin: np.ndarray,
-    wheel_velocity: np.ndarray,
-    wheel_omega: np.ndarray,
-    roller_origin: np.ndarray,
-    roller_velocity: np.ndarray,
-    roller_omega: np.ndarray,
-    penetration: float,
-    kw0: float,
-    kw1: float,
-    kr0: float,
-    kr1: float,
-    mu: float,
-    damping: float,
-    min_speed: float,
-    e_star: float,
-    shear: float,
-    nu: float,
-    hertz_table: np.ndarray,
-    kalker_table: np.ndarray,
-    min_curvature_ratio: float,
-) -> np.ndarray:
-    """Force and moments of one contact (``rollerrig.rig_model.contact.forces.contact_wrench``): the
-    contact's vectors and the motions (float64 arrays of size 3, roller frame), penetration and
-    curvatures, ``mu, damping, V_min, E*, G, nu``, the Hertz and Kalker tables and
-    ``hertz.MIN_CURVATURE_RATIO``; returns ``N_WRENCH_OUT`` values.
-
-    Creepages: ``dv = v_wheel(P) - v_roller(P)`` at the mid point ``P`` of the two contact
-    points, ``V = max((|v_wheel.t_long| + |v_roller.t_long|) / 2, V_min)``,
-    ``xi = dv.t_long / V``, ``eta = dv.t_lat / V``, ``phi = (omega_w - omega_r).n / V``; Kalker
-    (eq. (14)) ``Tx* = -f11 xi``, ``Ty* = -f22 eta - s f23 phi``, ``M_sp* = s f23 eta - f33 phi``
-    with ``s = +1`` when (rolling direction, t_lat, n) is right-handed; SHE saturation (eq. (15))
-    of the resultant to ``mu N``, the same factor on ``M_sp``."""
-    out = np.zeros(N_WRENCH_OUT)
-    wrench_into(
-        out, p_wheel, p_roller, normal, tangent_long, tangent_lat, wheel_origin, wheel_velocity, wheel_omega,
-        roller_origin, roller_velocity, roller_omega, penetration, kw0, kw1, kr0, kr1,
-        mu, damping, min_speed, e_star, shear, nu, hertz_table, kalker_table, min_curvature_ratio,
-    )  # fmt: skip
-    return out

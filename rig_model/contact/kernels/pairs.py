@@ -80,7 +80,7 @@ def rig_pairs(
     """Contact loads of the four pairs from the body states (``RigContact.evaluate``, same
     operations in the same order): for pair ``k`` of ``(wheelset i, side)`` the wheel frame
     (:func:`wheel_frame`), the contacts of :func:`detect` sorted by ``y_w``
-    (stable), the :func:`wrench` of each, their sums and the sums per body.
+    (stable), the :func:`wrench_into` of each, their sums and the sums per body.
 
     States: axle centres ``position`` (2, 3), rotations (2, 3, 3), velocities (2, 3), global
     angular velocities (2, 3), roller spins (2,) [rad/s about +y], roller angles (2,) [rad
@@ -97,7 +97,7 @@ def rig_pairs(
     Outputs (preallocated, overwritten): ``body_out`` (2, ``N_BODY_COLS``): per wheelset the
     force and the moment about the axle centre, per roller the force on it and its torque about
     +y; ``pair_out`` (4, ``N_PAIR_COLS``); ``count_out`` (4,) int64 contacts per pair;
-    ``contact_out`` (4, capacity, ``N_WRENCH_OUT``) the :func:`wrench` rows, by ``y_w``.
+    ``contact_out`` (4, capacity, ``N_WRENCH_OUT``) the :func:`wrench_into` rows, by ``y_w``.
     Returns ``RIG_OK``, ``RIG_CAPACITY`` or ``RIG_WRENCH_FAILED``."""
     half_spacing, mu, damping, min_speed = params[0], params[1], params[2], params[3]
     e_star, shear, nu, min_ratio, max_pen = params[4], params[5], params[6], params[7], params[8]
