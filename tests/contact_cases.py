@@ -8,7 +8,14 @@ import numpy as np
 
 from rollerrig.rig_model.base.rig import load_rig
 from rollerrig.rig_model.base.vehicle import load_vehicle
-from rollerrig.rig_model.profiles import Profile, TabulatedProfile, build_profile
+from rollerrig.rig_model.profiles import (
+    CircularCrown,
+    Cone,
+    Cylinder,
+    Profile,
+    TabulatedProfile,
+    build_profile,
+)
 
 RIG = load_rig("rigs/mdm_1to5.toml")
 VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")
@@ -28,6 +35,17 @@ FLAT_TOP_ROLLER = TabulatedProfile(
         np.abs(_Y_FLAT) < 0.003, R_ROLLER, R_ROLLER - 0.02 + np.sqrt(0.02**2 - (np.abs(_Y_FLAT) - 0.003) ** 2)
     ),
 )
+
+
+#: analytic and synthetic wheel-roller pairs by name, each exercising one kind of roller piece:
+#: a curved roller (``y_r`` from ``r'^-1``), a straight one (``y_r`` from the axis point), a
+#: coned one, and a spline of straight and curved pieces
+ANALYTIC_PAIRS: dict[str, tuple[Profile, Profile]] = {
+    "cone-on-crown": (Cone(R_WHEEL, 0.05), CircularCrown(R_ROLLER, 0.06)),
+    "crown-on-cylinder": (CircularCrown(R_WHEEL, 0.05), Cylinder(R_ROLLER)),
+    "crown-on-cone": (CircularCrown(R_WHEEL, 0.08), Cone(R_ROLLER, -0.02)),
+    "crown-on-flat-top-spline": (CircularCrown(R_WHEEL, 0.05), FLAT_TOP_ROLLER),
+}
 
 
 def place(

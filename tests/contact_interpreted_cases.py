@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 from contact_cases import (
+    ANALYTIC_PAIRS,
     CENTRED_Y,
     FLAT_TOP_ROLLER,
     PHI,
@@ -25,16 +26,13 @@ from contact_cases import (
 from scipy.spatial.transform import Rotation
 
 from rollerrig.rig_model.contact import BodyMotion, ContactDetector, RigContact, contact_wrench
-from rollerrig.rig_model.profiles import CircularCrown, Cone, Cylinder, Mirrored, Profile, Shifted
+from rollerrig.rig_model.profiles import Cone, Mirrored, Profile, Shifted
 
 #: (name, wheel, roller, poses, lateral centre) of the detection cases
 PAIRS: list[tuple[str, Profile, Profile, int, float]] = [
     ("s1002-uic60", WHEEL, ROLLER, 40, CENTRED_Y),
     ("mirrored", Mirrored(WHEEL), ROLLER, 10, -CENTRED_Y),
-    ("cone-on-crown", Cone(R_WHEEL, 0.05), CircularCrown(R_ROLLER, 0.06), 10, 0.0),
-    ("crown-on-cylinder", CircularCrown(R_WHEEL, 0.05), Cylinder(R_ROLLER), 10, 0.0),
-    ("crown-on-cone", CircularCrown(R_WHEEL, 0.08), Cone(R_ROLLER, -0.02), 10, 0.0),
-    ("crown-on-flat-top-spline", CircularCrown(R_WHEEL, 0.05), FLAT_TOP_ROLLER, 10, 0.0),
+    *((name, wheel, roller, 10, 0.0) for name, (wheel, roller) in ANALYTIC_PAIRS.items()),
     (
         "wrapped",
         Shifted(Mirrored(Cone(R_WHEEL, 0.05)), 1e-3),

@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 from contact_cases import (
+    ANALYTIC_PAIRS,
     CENTRED_Y,
-    FLAT_TOP_ROLLER,
     PHI,
     R_ROLLER,
     R_WHEEL,
@@ -195,13 +195,8 @@ def test_matches_brute_force_on_default_tabulated_profiles() -> None:
 
 @pytest.mark.parametrize(
     ("wheel", "roller", "seed"),
-    [
-        (Cone(R_WHEEL, 0.05), CircularCrown(R_ROLLER, 0.06), 1),  # curved roller: y_r from r'^-1
-        (CircularCrown(R_WHEEL, 0.05), Cylinder(R_ROLLER), 2),  # straight roller: y_r from the axis point
-        (CircularCrown(R_WHEEL, 0.08), Cone(R_ROLLER, -0.02), 3),
-        (CircularCrown(R_WHEEL, 0.05), FLAT_TOP_ROLLER, 4),  # spline: straight and curved pieces
-    ],
-    ids=["cone-on-crown", "crown-on-cylinder", "crown-on-cone", "crown-on-flat-top-spline"],
+    [(*pair, seed) for seed, pair in enumerate(ANALYTIC_PAIRS.values(), start=1)],
+    ids=list(ANALYTIC_PAIRS),
 )
 def test_matches_brute_force_on_analytic_and_synthetic_profiles(
     wheel: Profile, roller: Profile, seed: int
