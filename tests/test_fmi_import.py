@@ -4,14 +4,16 @@ References: a pythonfmu FMU re-implementing the paper's torque ramp (section 4) 
 run as the built-in :class:`rollerrig.hil_blocks.torque_demand.TorqueRamp` with the same parameters; an
 anti-skid FMU wrapping the built-in :class:`rollerrig.hil_blocks.antiskid.AntiSkid` (direct feedthrough
 through its getters) gives the built-in run; the Modelica Reference FMU ``Stair``, built here
-from its vendored C sources with CMake (``tests/reference_fmus``), gives its documented output
-``Stair_out.csv`` as the torque demand. Each bad-FMU case gives its one message.
+from its vendored C sources with CMake (``tests/third_party/reference_fmus``, upstream's files
+unchanged: their git blob ids are checked against ``UPSTREAM.sha1``), gives its documented
+output ``Stair_out.csv`` as the torque demand. Each bad-FMU case gives its one message.
 
 2D Scenario 2 smoke (imbalance stand-in, noise, filter bank) shortened to 1 s.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import shutil
@@ -29,7 +31,7 @@ pytest.importorskip("fmpy")
 pythonfmu = pytest.importorskip("pythonfmu")
 
 from rollerrig.cli import main  # noqa: E402
-from rollerrig.fmu_block import FmuInstance, FmuTorqueDemand, unzip_fmu  # noqa: E402
+from rollerrig.fmu_block import FmuController, FmuInstance, FmuTorqueDemand, unzip_fmu  # noqa: E402
 from rollerrig.hil_blocks.fmu_config import FmuBlockConfig  # noqa: E402
 from rollerrig.metrics import compute_metrics  # noqa: E402
 from rollerrig.results import to_toml  # noqa: E402
@@ -39,7 +41,7 @@ from rollerrig.simulation import HilSimulation  # noqa: E402
 
 SCENARIO = "scenario2_imbalance_filter_smoke"
 SHORT = {"backend": "2d", "duration": 1.0, "metrics": {"window": [0.5, 1.0]}}
-REFERENCE_FMUS = Path(__file__).parent / "reference_fmus"
+REFERENCE_FMUS = Path(__file__).parent / "third_party" / "reference_fmus"
 
 RAMP_SCRIPT = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
@@ -255,6 +257,22 @@ def stair_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return fmu
 
 
+def test_vendored_reference_fmu_sources_are_upstream_unchanged() -> None:
+    """Every vendored file has the git blob id upstream's tree gives it at the recorded commit
+    (``sha1(b"blob <size>\\0" + content)``, what ``git hash-object`` prints), and no other source
+    or header stands beside them but our ``CMakeLists.txt``."""
+    manifest = REFERENCE_FMUS / "UPSTREAM.sha1"
+    expected = dict(
+        reversed(line.split()) for line in manifest.read_text().splitlines() if not line.startswith("#")
+    )
+    for name, blob_id in expected.items():
+        content = (REFERENCE_FMUS / name).read_bytes()
+        assert hashlib.sha1(b"blob %d\0" % len(content) + content).hexdigest() == blob_id, name
+    ours = {"CMakeLists.txt", "README.md", "UPSTREAM.sha1"}
+    present = {p.relative_to(REFERENCE_FMUS).as_posix() for p in REFERENCE_FMUS.rglob("*") if p.is_file()}
+    assert present == set(expected) | ours
+
+
 def _scenario_file(
     folder: Path,
     hil: dict[str, Any],
@@ -345,6 +363,33 @@ def test_controller_fmu_gives_the_built_in_run(tmp_path: Path) -> None:
         np.testing.assert_array_equal(record[name], reference[name], err_msg=name)
     assert _metrics(sim, record) == _metrics(ref_sim, reference)
     assert np.ptp(reference["roller_torque_scaled"][:, 0]) > 0.1  # the controller acted (N m, scaled)
+
+
+class _RecordingFmu:
+    """A stand-in :class:`FmuInstance`: records the inputs by port, gives fixed outputs."""
+
+    def __init__(self, outputs: list[float | None]) -> None:
+        self.outputs, self.inputs = outputs, {}
+
+    def step(self, inputs: dict[str, float]) -> list[float | None]:
+        self.inputs = inputs
+        return self.outputs
+
+
+@pytest.mark.parametrize(("error_output", "speed_error"), [(None, 150.5 - 149.25), (0.125, 0.125)])
+def test_controller_stand_in_names_its_inputs_by_port(error_output: float | None, speed_error: float) -> None:
+    """The inputs go to the FMU by the ports' names in order; without a ``speed_error`` output
+    the speed error is its definition ``omega_ws - omega_hat`` (paper 3.3), with one the FMU's."""
+    fmu = _RecordingFmu([7.5, error_output])
+    out = FmuController(fmu).step_values(2000.0, 4300.0, 150.5, 149.25, -150.0)
+    assert fmu.inputs == {
+        "motor_torque_full": 2000.0,
+        "tangential_force_full": 4300.0,
+        "omega_ws": 150.5,
+        "omega_hat": 149.25,
+        "omega_roller": -150.0,
+    }
+    assert out[0] == 7.5 and math.isnan(out[1]) and math.isnan(out[2]) and out[3:] == (speed_error, False)
 
 
 @pytest.fixture(scope="module")
