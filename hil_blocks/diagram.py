@@ -389,11 +389,6 @@ class HilDiagram:
         elif isinstance(config.wsp, FmuBlockConfig):
             raise ValueError("wsp: an FMU block is built by the experiment layer (rollerrig.fmu_block)")
         else:
-            axle = config.wsp.reference_axle
-            if axle is not None and axle >= n:
-                raise ValueError(
-                    f"hil.wsp.reference_axle = {axle}: the vehicle has wheelsets 0-{n - 1} (0 leads)"
-                )
             self.wsps = [Wsp(config.wsp, r_full, dt, wheelset=i) for i in range(n)]
         self._braking_system = config.brake.enabled  # off: no WSP or cylinder runs (module docstring)
         self._idle_brake_torque = self.cylinders[0].torque(0.0)  # of an empty cylinder (-0.0)

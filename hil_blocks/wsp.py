@@ -80,6 +80,7 @@ from pydantic import Field, model_validator
 from rollerrig.hil_blocks.block import require_positive
 from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
 from rollerrig.rig_model.base.config import StrictModel
+from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 
 
 class WspConfig(StrictModel):
@@ -110,7 +111,7 @@ class WspConfig(StrictModel):
     refill_time: Annotated[float, Field(gt=0.0)] = 2.0
     release_time_max: Annotated[float, Field(gt=0.0)] = 10.0
     speed_min: Annotated[float, Field(ge=0.0)] = 0.8
-    reference_axle: Annotated[int, Field(ge=0)] | None = 3
+    reference_axle: Annotated[int, Field(ge=0, lt=N_WHEELSETS)] | None = 3
     probe_interval: Annotated[float, Field(gt=0.0)] = 8.0
     probe_time_min: Annotated[float, Field(ge=0.0)] = 0.3
     probe_time_max: Annotated[float, Field(gt=0.0)] = 3.0

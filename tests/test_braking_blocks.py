@@ -250,6 +250,8 @@ def test_reference_axle_probe_releases_its_wheel_and_measures_the_train_decelera
 def test_wsp_probe_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="probe_time_min < probe_time_max"):
         WspConfig(probe_time_min=3.0, probe_time_max=1.0)
+    with pytest.raises(ValueError, match="reference_axle"):  # wheelsets 0-3, 0 leads
+        WspConfig(reference_axle=4)
     assert Wsp(WspConfig(reference_axle=None), wheel_radius=0.5, dt=DT, wheelset=3)._probes is False
 
 
