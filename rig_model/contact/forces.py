@@ -157,6 +157,12 @@ def _raise_out_of_range(contact: ContactPoint, a: float, b: float) -> None:
     raise ValueError(f"kalker: semi-axes must be positive, got a={a!r}, b={b!r}")
 
 
+def check_min_rolling_speed(owner: str, min_rolling_speed: float) -> None:
+    """ValueError naming ``owner`` unless the floor V_min [m/s] of the creepages is finite and > 0."""
+    if not (0.0 < min_rolling_speed < math.inf):
+        raise ValueError(f"{owner}: min_rolling_speed must be finite and > 0 m/s, got {min_rolling_speed!r}")
+
+
 def contact_wrench(
     contact: ContactPoint,
     wheel_motion: BodyMotion,
@@ -178,10 +184,7 @@ def contact_wrench(
         raise ValueError(f"contact_wrench: friction coefficient mu must be finite and >= 0, got {mu!r}")
     if not (0.0 <= damping < math.inf):
         raise ValueError(f"contact_wrench: damping must be finite and >= 0 N s/m, got {damping!r}")
-    if not (0.0 < min_rolling_speed < math.inf):
-        raise ValueError(
-            f"contact_wrench: min_rolling_speed must be finite and > 0 m/s, got {min_rolling_speed!r}"
-        )
+    check_min_rolling_speed("contact_wrench", min_rolling_speed)
     nu = material.poisson_ratio
     e_star = effective_modulus(material.youngs_modulus, nu)
     params = (

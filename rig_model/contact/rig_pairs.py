@@ -21,7 +21,6 @@ mirror images (``rollerrig.rig_model.profiles.Mirrored``) of the left ones. Timi
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -29,7 +28,12 @@ import numpy as np
 
 from rollerrig.rig_model.base.rig import MaterialConfig
 from rollerrig.rig_model.contact import ContactDetector
-from rollerrig.rig_model.contact.forces import DEFAULT_MIN_ROLLING_SPEED, ContactWrench, PairWrench
+from rollerrig.rig_model.contact.forces import (
+    DEFAULT_MIN_ROLLING_SPEED,
+    ContactWrench,
+    PairWrench,
+    check_min_rolling_speed,
+)
 from rollerrig.rig_model.contact.hertz import HERTZ_TABLE, MIN_CURVATURE_RATIO, effective_modulus
 from rollerrig.rig_model.contact.kalker import KALKER_TABLE
 from rollerrig.rig_model.contact.kernels import detection as detection_kernel
@@ -200,10 +204,7 @@ class RigContact:
         out_of_round: np.ndarray | None = None,
         min_rolling_speed: float = DEFAULT_MIN_ROLLING_SPEED,
     ) -> None:
-        if not (0.0 < min_rolling_speed < math.inf):
-            raise ValueError(
-                f"RigContact: min_rolling_speed must be finite and > 0 m/s, got {min_rolling_speed!r}"
-            )
+        check_min_rolling_speed("RigContact", min_rolling_speed)
         self.wheel = {1: wheel_left, -1: wheel_right}
         self.roller = {1: roller_left, -1: roller_right}
         self.material = material

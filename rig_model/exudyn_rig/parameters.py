@@ -157,11 +157,10 @@ def _springs(
     veh, sc = config.vehicle, config.rig.scaling
     geo, ps, ss = veh.geometry, veh.primary_suspension, veh.secondary_suspension
 
-    def fk(name: str) -> np.ndarray:
-        return np.array([factors.stiffness[name][d] for d in DIRECTIONS])
-
-    def fc(name: str) -> np.ndarray:
-        return np.array([factors.damping[name][d] for d in DIRECTIONS])
+    fk, fc = (
+        {name: np.array([table[name][d] for d in DIRECTIONS]) for name in table}
+        for table in (factors.stiffness, factors.damping)
+    )
 
     b_p = geo.primary_half_lateral_spacing / sc.length
     b_s = geo.secondary_half_lateral_spacing / sc.length
@@ -178,11 +177,11 @@ def _springs(
         ("wheelset_rear", -half_wheelbase, -b_p),
     )
     springs = [
-        SpringParameters(name, "bogie", ws, x, y, h_p, k_p * fk(name), c_p * fc(name))
+        SpringParameters(name, "bogie", ws, x, y, h_p, k_p * fk[name], c_p * fc[name])
         for name, (ws, x, y) in zip(PRIMARY_NAMES, places, strict=True)
     ]
     springs += [
-        SpringParameters(name, "bogie", "half_carbody", 0.0, y, h_s, k_s * fk(name), c_s * fc(name))
+        SpringParameters(name, "bogie", "half_carbody", 0.0, y, h_s, k_s * fk[name], c_s * fc[name])
         for name, y in zip(SECONDARY_NAMES, (b_s, -b_s), strict=True)
     ]
     return tuple(springs)
@@ -241,22 +240,19 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
     phi = config.rig.scaling.phi_L
     wheel_left = build_profile(config.vehicle.wheel_profile, params.wheel_radius, phi, body="wheel")
     roller = build_profile(config.rig.roller.profile, params.roller_radius, phi, body="roller")
-    damping = (
-        DEFAULT_CONTACT_DAMPING if config.model.contact_damping is None else config.model.contact_damping
-    )
-    f_contact = params.factors.contact
-    material = config.rig.material
+    model, f_contact, material = config.model, params.factors.contact, config.rig.material
+    damping = DEFAULT_CONTACT_DAMPING if model.contact_damping is None else model.contact_damping
+    min_speed = DEFAULT_MIN_ROLLING_SPEED if model.min_rolling_speed is None else model.min_rolling_speed
     material = material.model_copy(
         update={"youngs_modulus": material.youngs_modulus * f_contact["youngs_modulus"]}
     )
-    min_speed = config.model.min_rolling_speed
     return RigContact(
         wheel_left=wheel_left,
         wheel_right=Mirrored(wheel_left),
         roller_left=roller,
         roller_right=Mirrored(roller),
         material=material,
-        mu=config.model.mu,
+        mu=model.mu,
         damping=damping * f_contact["damping"],
         wheel_half_spacing=params.wheel_half_spacing,
         band_half_spacing=params.band_half_spacing,
@@ -265,5 +261,5 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
             pack_rotors(config.disturbances.out_of_round, params.wheel_radius, params.roller_radius),
             dtype=float,
         ).reshape(-1, N_GEOMETRY),
-        min_rolling_speed=DEFAULT_MIN_ROLLING_SPEED if min_speed is None else min_speed,
+        min_rolling_speed=min_speed,
     )
