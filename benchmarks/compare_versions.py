@@ -1,29 +1,43 @@
-"""Same scenario files, two versions of the code: are the figures of merit unchanged?
+"""Two versions of the code, the same scenarios, run alternately: how much faster, the same physics?
 
     .venv/bin/python benchmarks/compare_versions.py --against COMMIT [--scenarios NAME ...]
-        [--set KEY=VALUE ...]
+        [--repeats N] [--set KEY=VALUE ...]
 
-Checks out ``COMMIT`` into a temporary git worktree, runs every scenario (default: the paper's
-three full scenarios) with that code and with the working tree's (each in its own process,
-``PYTHONPATH`` the version's folder, the working tree's scenario files and ``--set`` overrides
-for both) and prints band, aligned band (when the old version has it), mean torque, speed errors
-and their relative differences, and the real-time factor of each. Use ``--set`` for settings
-whose defaults changed between the versions (e.g. the noise levels).
+Checks out ``COMMIT`` into a temporary git worktree and compares it with the working tree.
+
+* **Imports.** Each version runs from an import view of its own tree (:func:`import_path`: the
+  ``[tool.setuptools.package-dir]`` mappings of its ``pyproject.toml`` linked under their installed
+  names, the tree itself behind them on ``PYTHONPATH``). Without the view, the working tree's
+  editable install would supply ``rollerrig.rig_model`` and the rest to the other version.
+* **Kernels.** Each version's numba kernels are loaded or compiled once before any timing (its
+  ``tests/warm_kernels.py``).
+* **Runs.** Per scenario (default: every full 3D scenario but the braking ones, as
+  ``benchmarks/realtime.py``), the versions run alternately, ``--repeats`` times each (old, new,
+  old, new, ...), each run in its own process. Both use the working tree's scenario file; when the
+  other version refuses it (a key it does not know), each uses its own shipped file of that name,
+  and the output says so.
+* **Output.** The wall time per simulated second (RTF, best of the repeats) of each and their
+  ratio; the figures of merit of both and the largest relative difference over every numeric
+  metric (the real-time factor aside). Use ``--set`` for settings whose defaults changed between
+  the versions (e.g. the noise levels).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import subprocess
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
 
 from quick import add_quick_flag, apply_quick
+from realtime import full_3d_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ("scenario1_hunting", "scenario2_imbalance_nofilter", "scenario2_imbalance_filter")
 RUNNER = """
 import json, sys
 from rollerrig.metrics import compute_metrics
@@ -37,13 +51,79 @@ print(json.dumps(compute_metrics(record, scenario, sim.realtime_factor)))
 KEYS = ("torque_error_band_full", "torque_error_band_aligned_full", "torque_mean_full")
 
 
-def run(code: Path, scenario: Path, overrides: list[str]) -> dict:
+def import_path(tree: Path, view: Path) -> str:
+    """``PYTHONPATH`` for the code of ``tree``: ``view`` with a link for each package-dir mapping
+    of ``tree/pyproject.toml`` (``rollerrig.rig_model = "rig_model"``: ``view/rollerrig/rig_model``
+    -> ``tree/rig_model``; ``rollerrig_data = "data"``: ``view/rollerrig_data`` -> ``tree/data``),
+    the parent packages of nested names linked entry by entry, then ``tree``."""
+    pyproject = tomllib.loads((tree / "pyproject.toml").read_text())
+    mapping = pyproject.get("tool", {}).get("setuptools", {}).get("package-dir", {})
+    view.mkdir(parents=True)
+    for name, folder in mapping.items():
+        parts = name.split(".")
+        for depth in range(1, len(parts)):  # a parent package: a folder of links to its entries
+            parent = view.joinpath(*parts[:depth])
+            if not parent.exists():
+                parent.mkdir()
+                for entry in tree.joinpath(*parts[:depth]).iterdir():
+                    if entry.name != "__pycache__":
+                        (parent / entry.name).symlink_to(entry)
+        view.joinpath(*parts).symlink_to(tree / folder, target_is_directory=True)
+    return os.pathsep.join([str(view), str(tree)])
+
+
+def environment(path: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["PYTHONPATH"] = path
+    return env
+
+
+def warm(tree: Path, path: str) -> None:
+    """Load or compile the version's numba kernels once (untimed)."""
+    script = tree / "tests" / "warm_kernels.py"
+    if script.exists():
+        subprocess.run([sys.executable, str(script)], env=environment(path), cwd=script.parent,
+                       check=True, capture_output=True)  # fmt: skip
+
+
+def run(tree: Path, path: str, scenario: Path, overrides: list[str]) -> dict | None:
+    """The metrics of one run of ``scenario`` with the code of ``tree``; None if it refuses the file."""
     out = subprocess.run(
         [sys.executable, "-c", RUNNER, str(scenario), *overrides],
-        env={"PYTHONPATH": str(code), "PATH": "/usr/bin:/bin"},
-        capture_output=True, text=True, check=True, cwd=code,
+        env=environment(path), capture_output=True, text=True, cwd=tree,
     )  # fmt: skip
+    if out.returncode != 0:
+        if "ConfigError" in out.stderr or "ValidationError" in out.stderr:
+            return None
+        raise RuntimeError(f"{tree} on {scenario.name} failed:\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def numeric_leaves(metrics: object, prefix: str = "") -> dict[str, float]:
+    """Every finite number in a metrics dict, by dotted key (the real-time factor aside)."""
+    if isinstance(metrics, dict):
+        leaves: dict[str, float] = {}
+        for key, value in metrics.items():
+            if key != "realtime_factor":
+                leaves.update(numeric_leaves(value, f"{prefix}{key}."))
+        return leaves
+    if isinstance(metrics, bool) or not isinstance(metrics, int | float) or not math.isfinite(metrics):
+        return {}
+    return {prefix.rstrip("."): float(metrics)}
+
+
+def largest_difference(new: dict, old: dict) -> tuple[float, str, int]:
+    """Largest relative difference over the numeric metrics both versions report, its key and the
+    number of metrics compared."""
+    a, b = numeric_leaves(new), numeric_leaves(old)
+    worst, worst_key = 0.0, "-"
+    common = sorted(set(a) & set(b))
+    for key in common:
+        scale = max(abs(a[key]), abs(b[key]))
+        rel = abs(a[key] - b[key]) / scale if scale > 0.0 else 0.0
+        if rel > worst:
+            worst, worst_key = rel, key
+    return worst, worst_key, len(common)
 
 
 def relative(new: float | None, old: float | None) -> str:
@@ -52,38 +132,65 @@ def relative(new: float | None, old: float | None) -> str:
     return f"{100.0 * (new - old) / abs(old):+7.3f}%"
 
 
+def compare(name: str, versions: dict[str, tuple[Path, str]], repeats: int, overrides: list[str]) -> None:
+    """Run scenario ``name`` alternately with both versions and print the comparison."""
+    shared = ROOT / "data" / "scenarios" / f"{name}.toml"
+    files = {label: shared for label in versions}
+    results: dict[str, list[dict]] = {label: [] for label in versions}
+    note = ""
+    for _ in range(repeats):
+        for label, (tree, path) in versions.items():
+            metrics = run(tree, path, files[label], overrides)
+            if metrics is None and files[label] == shared:  # the other version's own file
+                files[label] = tree / "data" / "scenarios" / f"{name}.toml"
+                note = f" ({label} refused the working tree's file: each version its own shipped file)"
+                metrics = run(tree, path, files[label], overrides)
+            if metrics is None:
+                raise RuntimeError(f"{label} refuses {files[label]}")
+            results[label].append(metrics)
+    new, old = results["new"][-1], results["old"][-1]
+    rtf_new = min(r["realtime_factor"] for r in results["new"])
+    rtf_old = min(r["realtime_factor"] for r in results["old"])
+    print(f"{name}:{note}")
+    print(f"  {'RTF (best of ' + str(repeats) + ')':32s} new {rtf_new:22.3f} old {rtf_old:22.3f}   "
+          f"old/new {rtf_old / rtf_new:.2f}x")  # fmt: skip
+    for key in KEYS:
+        n, o = new.get(key), old.get(key)
+        print(f"  {key:32s} new {n!s:>22} old {o!s:>22} {relative(n, o)}")
+    worst, key, count = largest_difference(new, old)
+    print(f"  largest relative difference over {count} numeric metrics: {worst:.3g} ({key})", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--against", help="commit (or tag) of the other version (required but with --quick)")
-    parser.add_argument("--scenarios", nargs="+", default=list(PAPER))
+    parser.add_argument("--scenarios", nargs="+", default=None, help="default: every full 3D one")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each version per scenario")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     add_quick_flag(parser)
     quick_set = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
     args = apply_quick(
-        parser.parse_args(), against="HEAD", scenarios=["scenario1_hunting_smoke"], overrides=quick_set
-    )
+        parser.parse_args(), against="HEAD", scenarios=["scenario1_hunting_smoke"], overrides=quick_set,
+        repeats=1,
+    )  # fmt: skip
     if args.against is None:
         parser.error("--against COMMIT is required")
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
     with tempfile.TemporaryDirectory(prefix="rollerrig-versions-") as tmp:
         old_code = Path(tmp) / "old"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old_code), args.against],
                        check=True, capture_output=True)  # fmt: skip
         try:
+            versions = {
+                "old": (old_code, import_path(old_code, Path(tmp) / "view-old")),
+                "new": (ROOT, import_path(ROOT, Path(tmp) / "view-new")),
+            }
+            for tree, path in versions.values():
+                warm(tree, path)
             print(f"old: {args.against}, new: the working tree; overrides {args.overrides}")
-            for name in args.scenarios:
-                scenario = ROOT / "data" / "scenarios" / f"{name}.toml"
-                new, old = run(ROOT, scenario, args.overrides), run(old_code, scenario, args.overrides)
-                print(f"{name}:")
-                for key in KEYS:
-                    n, o = new.get(key), old.get(key)
-                    print(f"  {key:32s} new {n!s:>22} old {o!s:>22} {relative(n, o)}")
-                for side in ("front", "rear"):
-                    n, o = new["speed_error_steady"][side], old["speed_error_steady"][side]
-                    print(
-                        f"  {'speed_error_steady.' + side:32s} new {n:22.6g} old {o:22.6g} {relative(n, o)}"
-                    )
-                rtf_new, rtf_old = new["realtime_factor"], old["realtime_factor"]
-                print(f"  {'realtime_factor':32s} new {rtf_new:22.3f} old {rtf_old:22.3f}")
+            for name in args.scenarios or full_3d_scenarios():
+                compare(name, versions, args.repeats, args.overrides)
         finally:
             subprocess.run(
                 ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old_code)], check=False

@@ -458,3 +458,31 @@ def test_gap_window_finds_what_the_whole_grid_finds(threshold: float) -> None:
         compared += 1
         touching += bool(whole)
     assert compared == 150 and 30 < touching < 150  # both clear and touching poses were seen
+
+
+def test_bucketed_interval_lookups_agree_with_bisect() -> None:
+    """The profile spline's interval and the roller table's key count come from bucket tables
+    (``detection._spline_interval``, ``detection._count_at_or_below``) instead of a bisection: for
+    values on and between the breakpoints, beyond both ends, infinite and NaN they give what
+    ``bisect_right`` gives (NaN: the count of all, as a bisection whose every comparison fails)."""
+    from bisect import bisect_right
+
+    from rollerrig.rig_model.contact.kernels import detection as kernel
+
+    rng = np.random.default_rng(11)
+    spline = ROLLER.kernel_data()
+    packed = kernel.pack_profile(spline)
+    breaks = np.asarray(spline.breaks)
+    i_br = 6 + spline.x0.size
+    keys = np.sort(rng.uniform(-1.0, 2.0, 300)) ** 3  # uneven spacing
+    start = kernel._bucket_starts(keys, keys.size)
+    for table, lookup in (
+        (breaks, lambda u: kernel._spline_interval(packed, i_br, breaks.size, u)),
+        (keys, lambda u: kernel._count_at_or_below(keys, start, u)),
+    ):
+        span = table[-1] - table[0]
+        values = [*table, *rng.uniform(table[0] - 0.1 * span, table[-1] + 0.1 * span, 2000)]
+        values += [np.nextafter(table[5], -np.inf), np.inf, -np.inf]
+        for u in values:
+            assert lookup(float(u)) == bisect_right(table.tolist(), u), u
+        assert lookup(math.nan) == table.size

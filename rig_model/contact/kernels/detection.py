@@ -12,7 +12,9 @@ vector, indentation, convexity) are applied and duplicate roots merged (:func:`d
 Data layout (flat float64 arrays, so that a call passes few arguments):
 
 * profile (:func:`pack_profile` of a :class:`rollerrig.rig_model.profiles.KernelData`):
-  ``[kind, scale, offset, p0, p1, n, x0 (n), breaks (n - 1), coef (7 n, row-major)]``;
+  ``[kind, scale, offset, p0, p1, n, x0 (n), breaks (n - 1), coef (7 n, row-major)]``, then for
+  a spline with interior breakpoints the interval lookup ``[u_low, buckets / width, buckets,
+  start (buckets)]`` (:func:`_bucket_starts`);
 * roller pieces (:func:`pack_pieces`): ``[count, then per piece: curved, m, key (m), y (m),
   g (m), start (m)]`` (the tables of ``rollerrig.rig_model.contact.detection.RollerPiece`` and a bucket
   lookup);
@@ -84,13 +86,29 @@ _HEAD = 6  # kind, scale, offset, p0, p1, n
 Arr = np.ndarray
 
 
+def _bucket_starts(sorted_values: np.ndarray, buckets: int) -> np.ndarray:
+    """For ``buckets`` equal buckets of ``[v[0], v[-1]]``: the number of values at or below each
+    bucket's lower end minus one, clipped to ``[0, size - 2]`` (where a lookup starts its walk)."""
+    v = sorted_values
+    lower = v[0] + (v[-1] - v[0]) * np.arange(buckets) / buckets
+    return np.clip(np.searchsorted(v, lower, side="right") - 1, 0, max(v.size - 2, 0)).astype(float)
+
+
 def pack_profile(data: KernelData) -> np.ndarray:
     """Flat array of a profile for :func:`profile_eval` (layout in the module docstring)."""
     params = np.zeros(2)
     params[: data.params.size] = data.params
     n = data.x0.size
     head = [float(data.kind), float(data.scale), float(data.offset), params[0], params[1], float(n)]
-    return np.ascontiguousarray(np.concatenate([head, data.x0, data.breaks, np.asarray(data.coef).ravel()]))
+    parts = [np.asarray(head), data.x0, data.breaks, np.asarray(data.coef).ravel()]
+    breaks = np.asarray(data.breaks, dtype=float)
+    if breaks.size >= 2:
+        if not np.all(np.diff(breaks) > 0.0):
+            raise ValueError("pack_profile: the spline's breakpoints must increase strictly")
+        buckets = breaks.size
+        parts += [np.array([breaks[0], buckets / (breaks[-1] - breaks[0]), float(buckets)])]
+        parts += [_bucket_starts(breaks, buckets)]
+    return np.ascontiguousarray(np.concatenate(parts))
 
 
 def pack_pieces(pieces: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
@@ -99,8 +117,7 @@ def pack_pieces(pieces: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]]) -
     parts: list[np.ndarray] = [np.array([float(len(pieces))])]
     for curved, key, y_tab, g_tab in pieces:
         m = key.size
-        lower = key[0] + (key[-1] - key[0]) * np.arange(m) / m
-        start = np.clip(np.searchsorted(key, lower, side="right") - 1, 0, m - 2).astype(float)
+        start = _bucket_starts(key, m)
         parts += [np.array([1.0 if curved else 0.0, float(m)]), key, y_tab, g_tab, start]
     return np.ascontiguousarray(np.concatenate(parts))
 
@@ -126,13 +143,7 @@ def profile_eval(prof: np.ndarray, y: float) -> tuple[float, float, float]:
         return prof[3] - rho + root, (-u / root) * scale, -(rho * rho) / (root * root * root)
     n = int(prof[5])
     i_br = _HEAD + n
-    lo, hi = 0, n - 1  # bisect_right on the interior breakpoints
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if u < prof[i_br + mid]:
-            hi = mid
-        else:
-            lo = mid + 1
+    lo = _spline_interval(prof, i_br, n - 1, u)
     i_c = i_br + n - 1 + lo
     t = u - prof[_HEAD + lo]
     c3, c2, c1, c0 = prof[i_c], prof[i_c + n], prof[i_c + 2 * n], prof[i_c + 3 * n]
@@ -141,15 +152,40 @@ def profile_eval(prof: np.ndarray, y: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, error_model="numpy")
-def _bisect_right(a: np.ndarray, x: float) -> int:
-    lo, hi = 0, a.size
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if x < a[mid]:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
+def _spline_interval(prof: np.ndarray, i_br: int, n_br: int, u: float) -> int:
+    """``bisect_right`` of ``u`` on the ``n_br`` interior breakpoints at ``prof[i_br:]``: the
+    number of them at or below ``u`` (``n_br`` for NaN), found from the bucket table after the
+    coefficients (:func:`pack_profile`) and a short walk."""
+    if n_br < 2 or u != u:
+        return n_br if (u != u or (n_br == 1 and prof[i_br] <= u)) else 0
+    i_bk = i_br + 8 * n_br + 7  # after breaks (n_br) and coef (7 (n_br + 1))
+    b = (u - prof[i_bk]) * prof[i_bk + 1]
+    buckets = int(prof[i_bk + 2])
+    k = buckets - 1 if b >= buckets else (int(b) if b > 0.0 else 0)
+    j = int(prof[i_bk + 3 + k]) + 1  # a count at or below the bucket's lower end
+    while j > 0 and u < prof[i_br + j - 1]:
+        j -= 1
+    while j < n_br and prof[i_br + j] <= u:
+        j += 1
+    return j
+
+
+@njit(cache=True, error_model="numpy")
+def _count_at_or_below(keys: np.ndarray, start: np.ndarray, x: float) -> int:
+    """``bisect_right(keys, x)`` (``keys.size`` for NaN) from the bucket table ``start`` of
+    :func:`pack_pieces` and a short walk."""
+    m = keys.size
+    if not x >= keys[0]:
+        return m if x != x else 0
+    if x >= keys[m - 1]:
+        return m
+    b = (x - keys[0]) * (start.size / (keys[m - 1] - keys[0]))
+    j = int(start[min(int(b), start.size - 1)])
+    while j > 0 and keys[j] > x:
+        j -= 1
+    while keys[j + 1] <= x:
+        j += 1
+    return j + 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -224,12 +260,18 @@ def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple:
 
 @njit(cache=True, error_model="numpy")
 def _roller_at(
-    roller: np.ndarray, curved: bool, keys: np.ndarray, ys: np.ndarray, slope: float, y_axis: float
+    roller: np.ndarray,
+    curved: bool,
+    keys: np.ndarray,
+    ys: np.ndarray,
+    start: np.ndarray,
+    slope: float,
+    y_axis: float,
 ) -> tuple[float, float, bool]:
     """Exact ``(y_r, F, inside)`` on a roller piece for a wheel normal line of slope ``S`` meeting
     the roller axis at ``Y``; outside the piece ``y_r`` is clamped to its end (see :func:`scan`)."""
     key = slope if curved else y_axis
-    j = _bisect_right(keys, key)
+    j = _count_at_or_below(keys, start, key)
     inside = 0 < j < keys.size
     if not inside:
         yr = ys[0] if j == 0 else ys[ys.size - 1]
@@ -251,28 +293,28 @@ def _roller_at(
 
 @njit(cache=True, error_model="numpy")
 def _eval(
-    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, yw: float, sg: float, pose: Arr
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr, yw: float, sg: float, pose: Arr
 ) -> tuple:
     """Exact evaluation at ``y_w``: the line of :func:`_line` followed by ``(y_r, F, inside)``;
     ``ok`` False where there is no line."""
     ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp = _line(wheel, yw, sg, pose)
     if not ok:
         return ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp, math.nan, math.nan, False
-    yr, f, inside = _roller_at(roller, curved, keys, ys, slope, y_axis)
+    yr, f, inside = _roller_at(roller, curved, keys, ys, start, slope, y_axis)
     return ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp, yr, f, inside
 
 
 @njit(cache=True, error_model="numpy")
 def _f(
-    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, yw: float, sg: float, pose: Arr
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr, yw: float, sg: float, pose: Arr
 ) -> tuple[bool, float]:
-    st = _eval(wheel, roller, curved, keys, ys, yw, sg, pose)
+    st = _eval(wheel, roller, curved, keys, ys, start, yw, sg, pose)
     return st[0], st[15]
 
 
 @njit(cache=True, error_model="numpy")
 def _refine(
-    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
 ) -> tuple:  # fmt: skip
     """Safeguarded secant on ``[lo, hi]`` (grid values ``flo``, ``fhi`` of opposite sign); returns
@@ -281,7 +323,7 @@ def _refine(
     ``prune_gap`` [m] (along the normal line to the roller surface) or the line stops being real."""
     x0, f0 = (lo, flo) if abs(flo) < abs(fhi) else (hi, fhi)
     x1 = lo - flo * (hi - lo) / (fhi - flo) if fhi != flo else lo
-    st = _eval(wheel, roller, curved, keys, ys, x1, sg, pose)
+    st = _eval(wheel, roller, curved, keys, ys, start, x1, sg, pose)
     if not st[0]:
         return False, x1, st
     nx, ny, nz, h, qx, qz, yr, f1 = st[3], st[4], st[5], st[6], st[9], st[10], st[14], st[15]
@@ -303,7 +345,7 @@ def _refine(
         if abs(x2 - x1) < ROOT_XTOL or hi - lo < ROOT_XTOL:
             return True, x1, st
         x0, f0, x1 = x1, f1, x2
-        st = _eval(wheel, roller, curved, keys, ys, x1, sg, pose)
+        st = _eval(wheel, roller, curved, keys, ys, start, x1, sg, pose)
         if not st[0]:
             return False, x1, st
         f1 = st[15]
@@ -356,7 +398,7 @@ def _contact(roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: floa
 
 @njit(cache=True, error_model="numpy")
 def _split_tangency(
-    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     a: float, b: float, c: float, fa: float, fb: float, fc: float, sg: float, pose: Arr,
 ) -> tuple[bool, float, float]:  # fmt: skip
     """Extremum of ``F`` near grid point ``b`` (successive parabolic interpolation on the exact
@@ -370,7 +412,7 @@ def _split_tangency(
         x = b - 0.5 * ((b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)) / den
         if not (a0 < x and x < c0):
             return False, 0.0, 0.0
-        ok, fx = _f(wheel, roller, curved, keys, ys, x, sg, pose)
+        ok, fx = _f(wheel, roller, curved, keys, ys, start, x, sg, pose)
         if not ok:
             return False, 0.0, 0.0
         if (fx < 0.0) != (fb < 0.0) or fx == 0.0:
@@ -392,13 +434,13 @@ def _split_tangency(
 
 @njit(cache=True, error_model="numpy")
 def _add(
-    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr,
+    wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
     max_pen: float, found: Arr, n_found: int,
 ) -> tuple[Arr, int]:  # fmt: skip
     """Refine one bracket, test the contact and append it to ``found`` unless a duplicate
     (``MERGE_DISTANCE``); returns ``(found, n_found)`` (``found`` grows by doubling)."""
-    ok, yw, st = _refine(wheel, roller, curved, keys, ys, lo, hi, flo, fhi, sg, pose, prune_gap)
+    ok, yw, st = _refine(wheel, roller, curved, keys, ys, start, lo, hi, flo, fhi, sg, pose, prune_gap)
     if not ok:
         return found, n_found
     if n_found == found.shape[0]:
@@ -417,11 +459,15 @@ def _add(
 
 def workspace(n: int) -> tuple:
     """Scratch arrays of one detection on a wheel grid of ``n`` points: ``(slope, y_axis, f,
-    inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64 and the contact rows (4, N_COLS),
-    which :func:`detect_into` grows when a pose has more contacts."""
+    inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64, the contact rows (4, N_COLS),
+    which :func:`detect_into` grows when a pose has more contacts, the 12 pose values
+    (:func:`_pose_into`) and (3, 3) plus six 3-vectors for the caller's wheel frame and motions
+    (:func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`). Values outside the window of a
+    detection are left as they were."""
     return (
         np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
         np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
+        np.empty(12), np.zeros((9, 3)),
     )  # fmt: skip
 
 
@@ -439,14 +485,19 @@ def _piece(pieces: Arr, o: int) -> tuple:
 
 
 @njit(cache=True, error_model="numpy")
-def _pose(R: Arr, O: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
-    """The 12 pose values: ``R`` row-major, then ``O``."""
-    pose = np.empty(12)
+def _pose_into(R: Arr, O: Arr, pose: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
+    """The 12 pose values into ``pose``: ``R`` row-major, then ``O``; returns ``pose``."""
     for i in range(3):
         for j in range(3):
             pose[3 * i + j] = R[i, j]
         pose[9 + i] = O[i]
     return pose
+
+
+@njit(cache=True, error_model="numpy")
+def _pose(R: Arr, O: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
+    """The 12 pose values (:func:`_pose_into`) in a new array."""
+    return _pose_into(R, O, np.empty(12))
 
 
 def _interval_max(values: np.ndarray, second: np.ndarray, sub_step: float) -> np.ndarray:
@@ -561,12 +612,16 @@ def _gap_window(pose: Arr, grid: Arr, bounds: Arr, max_penetration: float) -> tu
 
 
 @njit(cache=True, error_model="numpy")
-def _grid_lines(pose: Arr, grid: Arr, slope: Arr, y_axis: Arr, k_lo: int, k_hi: int) -> None:
+def _grid_lines(
+    pose: Arr, grid: Arr, slope: Arr, y_axis: Arr, k_lo: int, k_hi: int
+) -> tuple[int, int, int, int]:
     """Slope ``S`` (eq (10)) and roller-axis point ``Y`` of the wheel normal line at the grid
     points ``k_lo <= k < k_hi``, both branches of eq (9), into ``slope`` and ``y_axis`` (2, n):
     NaN where the branch is not real or not a lower-half contact (there ``F`` is NaN for every
-    roller piece) and outside the window. Computed with one division per point (1/rho): grid
-    values only bracket the roots, the exact ``F`` refines them."""
+    roller piece); outside the window they are not written. Returns the span ``(lo_0, hi_0,
+    lo_1, hi_1)`` of each branch: its points outside ``lo_b <= k < hi_b`` are all NaN (so hold
+    no bracket of a root), ``lo_b = hi_b`` when it has none. Computed with one division per
+    point (1/rho): grid values only bracket the roots, the exact ``F`` refines them."""
     r11, r12, r13, r21, r22, r23 = pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]
     r31, r32, r33, gx, gy, gz = pose[6], pose[7], pose[8], pose[9], pose[10], pose[11]
     w_g, ww_g, a_g = grid[1], grid[2], grid[3]
@@ -574,9 +629,7 @@ def _grid_lines(pose: Arr, grid: Arr, slope: Arr, y_axis: Arr, k_lo: int, k_hi: 
     c0_, c1 = gx * r31 - gz * r11, r12 * r31 - r32 * r11
     d0 = gz * r12 - gx * r32
     nan = math.nan
-    for arr in (slope, y_axis):
-        arr[:, :k_lo] = nan
-        arr[:, k_hi:] = nan
+    lo_0 = hi_0 = lo_1 = hi_1 = -1
     for k in range(k_lo, k_hi):
         a, ww, w = a_g[k], ww_g[k], w_g[k]
         b = b0 + b1 * a
@@ -601,25 +654,34 @@ def _grid_lines(pose: Arr, grid: Arr, slope: Arr, y_axis: Arr, k_lo: int, k_hi: 
                 if nz < 0.0:
                     y_axis[bi, k] = qy - qz * ny / nz
                     slope[bi, k] = ny / math.sqrt(nx * nx + nz * nz)
+                    if bi == 0:
+                        lo_0 = k if lo_0 < 0 else lo_0
+                        hi_0 = k + 1
+                    else:
+                        lo_1 = k if lo_1 < 0 else lo_1
+                        hi_1 = k + 1
+    if lo_0 < 0:
+        lo_0 = hi_0 = k_lo
+    if lo_1 < 0:
+        lo_1 = hi_1 = k_lo
+    return lo_0, hi_0, lo_1, hi_1
 
 
 @njit(cache=True, error_model="numpy")
 def _piece_values(
     slope: Arr, y_axis: Arr, curved: bool, keys: Arr, gtab: Arr, start: Arr,
-    f: Arr, inside: Arr, key: Arr, g: Arr, k_lo: int, k_hi: int,
+    f: Arr, inside: Arr, key: Arr, g: Arr, span: tuple,
 ) -> None:  # fmt: skip
-    """``F`` on the grid window ``k_lo <= k < k_hi`` for one roller piece (fills ``f``,
-    ``inside``, ``key``, each (2, n), NaN and False outside the window; ``g`` (n,) is scratch):
+    """``F`` on the span ``lo_b <= k < hi_b`` of each branch ``b`` (``span`` of :func:`_grid_lines`)
+    for one roller piece (fills ``f``, ``inside``, ``key``, each (2, n), not written outside it;
+    ``g`` (n,) is scratch):
     ``key`` is the table variable (``S`` on curved pieces, ``Y`` on nearly straight ones); the
-    roller point is clamped to the piece end outside it, which continues ``F`` continuously."""
+    roller point is clamped to the piece end outside it, which continues ``F`` continuously.
+    (Three passes per branch: one fused loop with a scalar interpolation measured five times
+    slower, 3.7 against 0.72 us on 2 x 59 points.)"""
     k_first, k_last = keys[0], keys[keys.size - 1]
-    nan = math.nan
-    for arr in (f, key):
-        arr[:, :k_lo] = nan
-        arr[:, k_hi:] = nan
-    inside[:, :k_lo] = False
-    inside[:, k_hi:] = False
     for bi in range(2):
+        k_lo, k_hi = span[2 * bi], span[2 * bi + 1]
         key[bi, k_lo:k_hi] = slope[bi, k_lo:k_hi] if curved else y_axis[bi, k_lo:k_hi]
         _interp(key[bi, k_lo:k_hi], keys, gtab, start, g[k_lo:k_hi])  # clamped at the piece ends
         for k in range(k_lo, k_hi):
@@ -642,7 +704,7 @@ def scan(R: Arr, O: Arr, grid: Arr, pieces: Arr) -> tuple[Arr, Arr, Arr]:  # noq
     o = 1
     for p in range(count):
         curved, keys, _, gtab, start, o = _piece(pieces, o)
-        _piece_values(slope, y_axis, curved, keys, gtab, start, f[p], inside[p], key[p], g, 0, n)
+        _piece_values(slope, y_axis, curved, keys, gtab, start, f[p], inside[p], key[p], g, (0, n, 0, n))
     return f, inside, key
 
 
@@ -662,20 +724,20 @@ def f_exact(
     o = 1
     for _ in range(piece):
         o = _piece(pieces, o)[5]
-    curved, keys, ys, _, _, _ = _piece(pieces, o)
-    return _f(wheel, roller, curved, keys, ys, y_w, 1.0 if branch == 0 else -1.0, _pose(R, O))
+    curved, keys, ys, _, start, _ = _piece(pieces, o)
+    return _f(wheel, roller, curved, keys, ys, start, y_w, 1.0 if branch == 0 else -1.0, _pose(R, O))
 
 
 @njit(cache=True, error_model="numpy")
 def _piece_contacts(
-    wheel: Arr, roller: Arr, grid: Arr, curved: bool, keys: Arr, ys: Arr,
+    wheel: Arr, roller: Arr, grid: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     f: Arr, inside: Arr, key: Arr, pose: Arr, max_penetration: float, cand: Arr, found: Arr, n_found: int,
-    k_lo: int, k_hi: int,
+    span: tuple,
 ) -> tuple[Arr, int]:  # fmt: skip
     """The contacts of one roller piece from its grid values ``f``, ``inside``, ``key`` (2, n) on
-    the window ``k_lo <= k < k_hi`` (NaN outside it): sign-change brackets, then near-tangent
-    ones, each refined, tested and merged into ``found`` (grown by doubling); returns
-    ``(found, n_found)``. ``cand`` (2 n,) is scratch."""
+    the span ``lo_b <= k < hi_b`` of each branch ``b`` (:func:`_grid_lines`; not read outside
+    it): sign-change brackets, then near-tangent ones, each refined, tested and merged into
+    ``found`` (grown by doubling); returns ``(found, n_found)``. ``cand`` (2 n,) is scratch."""
     y = grid[0]
     n = y.size
     prune_gap = max_penetration + PRUNE_STEPS * (y[1] - y[0])
@@ -684,7 +746,7 @@ def _piece_contacts(
     # collected by a tight loop first, then processed in order.
     n_cand = 0
     for bi in range(2):
-        for k in range(k_lo, min(k_hi, n) - 1):
+        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 1):
             if f[bi, k] * f[bi, k + 1] <= 0.0 and (inside[bi, k] or inside[bi, k + 1]):
                 cand[n_cand] = bi * n + k
                 n_cand += 1
@@ -699,7 +761,7 @@ def _piece_contacts(
             key_end = k_first if key_out < k_first else k_last
             y_in, y_out, f_in = (lo, hi, flo) if inside_lo else (hi, lo, fhi)
             y_end = y_in + (key_end - key_in) / (key_out - key_in) * (y_out - y_in)
-            ok, f_end = _f(wheel, roller, curved, keys, ys, y_end, sg, pose)
+            ok, f_end = _f(wheel, roller, curved, keys, ys, start, y_end, sg, pose)
             if ok:
                 if f_end != 0.0 and (f_end < 0.0) == (f_in < 0.0):
                     continue
@@ -708,14 +770,14 @@ def _piece_contacts(
                 else:
                     lo, hi, flo, fhi = y_end, y_in, f_end, f_in
         found, n_found = _add(
-            wheel, roller, curved, keys, ys, lo, hi, flo, fhi, sg, pose, prune_gap,
+            wheel, roller, curved, keys, ys, start, lo, hi, flo, fhi, sg, pose, prune_gap,
             max_penetration, found, n_found,
         )  # fmt: skip
     # near-tangent roots: a grid minimum of |F| far below its variation there, so a pair of roots
     # may sit between two grid points (double root, contact appearing)
     n_cand = 0
     for bi in range(2):
-        for k in range(k_lo, min(k_hi, n) - 2):
+        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 2):
             fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
             d0, d1 = fm - fa, fc - fm
             near = fm * d0 < 0.0 and fm * d1 >= 0.0 and inside[bi, k + 1]
@@ -727,15 +789,15 @@ def _piece_contacts(
         sg = 1.0 if bi == 0 else -1.0
         fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
         split, x, fx = _split_tangency(
-            wheel, roller, curved, keys, ys, y[k], y[k + 1], y[k + 2], fa, fm, fc, sg, pose
+            wheel, roller, curved, keys, ys, start, y[k], y[k + 1], y[k + 2], fa, fm, fc, sg, pose
         )
         if split:
             found, n_found = _add(
-                wheel, roller, curved, keys, ys, y[k], x, fa, fx, sg, pose, prune_gap,
+                wheel, roller, curved, keys, ys, start, y[k], x, fa, fx, sg, pose, prune_gap,
                 max_penetration, found, n_found,
             )  # fmt: skip
             found, n_found = _add(
-                wheel, roller, curved, keys, ys, x, y[k + 2], fx, fc, sg, pose, prune_gap,
+                wheel, roller, curved, keys, ys, start, x, y[k + 2], fx, fc, sg, pose, prune_gap,
                 max_penetration, found, n_found,
             )  # fmt: skip
     return found, n_found
@@ -758,20 +820,20 @@ def detect_into(
     (``COL_*``), piece by piece, sign-change brackets before near-tangent ones, in grid order
     (the caller sorts them by ``y_w``). The grid is evaluated on the window of the gap bound
     (:func:`_gap_window`, ``bounds`` of :func:`pack_bounds`)."""
-    slope, y_axis, f, inside, key, g, cand, found = work
-    pose = _pose(R, O)
+    slope, y_axis, f, inside, key, g, cand, found, pose_buffer, _ = work
+    pose = _pose_into(R, O, pose_buffer)
     k_lo, k_hi = _gap_window(pose, grid, bounds, max_penetration)
     if k_hi <= k_lo:
         return found, 0
-    _grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
+    span = _grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
     n_found = 0
     o = 1
     for _ in range(int(pieces[0])):
         curved, keys, ys, gtab, start, o = _piece(pieces, o)
-        _piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, k_lo, k_hi)
+        _piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, span)
         found, n_found = _piece_contacts(
-            wheel, roller, grid, curved, keys, ys, f, inside, key, pose, max_penetration, cand, found,
-            n_found, k_lo, k_hi,
+            wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_penetration, cand, found,
+            n_found, span,
         )  # fmt: skip
     return found, n_found
 
@@ -792,6 +854,7 @@ def detect(
     work = (
         np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
         np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
+        np.empty(12), np.zeros((9, 3)),
     )  # fmt: skip
     found, n_found = detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
     return found[:n_found].copy()
@@ -818,10 +881,10 @@ def detect_on_grid(
     n_found = 0
     o = 1
     for p in range(int(pieces[0])):
-        curved, keys, ys, _, _, o = _piece(pieces, o)
+        curved, keys, ys, _, start, o = _piece(pieces, o)
         found, n_found = _piece_contacts(
-            wheel, roller, grid, curved, keys, ys, f[p], inside[p], key[p], pose, max_penetration,
-            cand, found, n_found, 0, grid.shape[1],
+            wheel, roller, grid, curved, keys, ys, start, f[p], inside[p], key[p], pose, max_penetration,
+            cand, found, n_found, (0, grid.shape[1], 0, grid.shape[1]),
         )  # fmt: skip
     return found[:n_found].copy()
 

@@ -103,13 +103,12 @@ def rig_pairs(
     e_star, shear, nu, min_ratio, max_pen = params[4], params[5], params[6], params[7], params[8]
     capacity = contact_out.shape[1]
     body_out[:] = 0.0
-    r_wheel = np.empty((3, 3))
-    origin = np.empty(3)
-    wheel_velocity = np.empty(3)
-    wheel_omega = np.empty(3)
-    roller_zero = np.zeros(3)
-    roller_omega = np.zeros(3)
-    contact_velocity = np.empty(3)
+    vectors = works[0][9]  # scratch of detection.workspace: no allocation per call
+    r_wheel = vectors[0:3]
+    origin, wheel_velocity, wheel_omega = vectors[3], vectors[4], vectors[5]
+    roller_zero, roller_omega, contact_velocity = vectors[6], vectors[7], vectors[8]
+    roller_zero[:] = 0.0
+    roller_omega[:] = 0.0
     deviated = geometry.shape[0] != 0
     status = RIG_OK
     for k in range(4):
