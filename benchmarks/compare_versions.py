@@ -1,9 +1,11 @@
 """Two versions of the code, the same scenarios, run alternately: how much faster, the same physics?
 
-    .venv/bin/python benchmarks/compare_versions.py --against COMMIT [--scenarios NAME ...]
-        [--repeats N] [--set KEY=VALUE ...]
+    .venv/bin/python benchmarks/compare_versions.py [--against COMMIT] [--scenarios NAME ...]
+        [--repeats N] [--set KEY=VALUE ...] [--old-set KEY=VALUE ...] [--new-set KEY=VALUE ...]
 
-Checks out ``COMMIT`` into a temporary git worktree and compares it with the working tree.
+Checks out ``COMMIT`` into a temporary git worktree and compares it with the working tree; without
+``--against``, the working tree with itself, which compares two settings: ``--old-set`` and
+``--new-set`` apply to one side only (e.g. ``--new-set model.contact_geometry='"tabulated"'``).
 
 * **Imports.** Each version runs from an import view of its own tree (:func:`import_path`: the
   ``[tool.setuptools.package-dir]`` mappings of its ``pyproject.toml`` linked under their installed
@@ -132,7 +134,9 @@ def relative(new: float | None, old: float | None) -> str:
     return f"{100.0 * (new - old) / abs(old):+7.3f}%"
 
 
-def compare(name: str, versions: dict[str, tuple[Path, str]], repeats: int, overrides: list[str]) -> None:
+def compare(
+    name: str, versions: dict[str, tuple[Path, str]], repeats: int, overrides: dict[str, list[str]]
+) -> None:
     """Run scenario ``name`` alternately with both versions and print the comparison."""
     shared = ROOT / "data" / "scenarios" / f"{name}.toml"
     files = {label: shared for label in versions}
@@ -140,11 +144,11 @@ def compare(name: str, versions: dict[str, tuple[Path, str]], repeats: int, over
     note = ""
     for _ in range(repeats):
         for label, (tree, path) in versions.items():
-            metrics = run(tree, path, files[label], overrides)
+            metrics = run(tree, path, files[label], overrides[label])
             if metrics is None and files[label] == shared:  # the other version's own file
                 files[label] = tree / "data" / "scenarios" / f"{name}.toml"
                 note = f" ({label} refused the working tree's file: each version its own shipped file)"
-                metrics = run(tree, path, files[label], overrides)
+                metrics = run(tree, path, files[label], overrides[label])
             if metrics is None:
                 raise RuntimeError(f"{label} refuses {files[label]}")
             results[label].append(metrics)
@@ -163,24 +167,28 @@ def compare(name: str, versions: dict[str, tuple[Path, str]], repeats: int, over
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--against", help="commit (or tag) of the other version (required but with --quick)")
+    parser.add_argument("--against", help="commit (or tag) of the other version (default: the working tree)")
     parser.add_argument("--scenarios", nargs="+", default=None, help="default: every full 3D one")
     parser.add_argument("--repeats", type=int, default=2, help="runs of each version per scenario")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--old-set", dest="old_overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--new-set", dest="new_overrides", action="append", default=[], metavar="KEY=VALUE")
     add_quick_flag(parser)
     quick_set = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
     args = apply_quick(
         parser.parse_args(), against="HEAD", scenarios=["scenario1_hunting_smoke"], overrides=quick_set,
         repeats=1,
     )  # fmt: skip
-    if args.against is None:
-        parser.error("--against COMMIT is required")
     if args.repeats < 1:
         parser.error(f"--repeats must be >= 1, got {args.repeats}")
+    overrides = {"old": [*args.overrides, *args.old_overrides], "new": [*args.overrides, *args.new_overrides]}
     with tempfile.TemporaryDirectory(prefix="rollerrig-versions-") as tmp:
-        old_code = Path(tmp) / "old"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old_code), args.against],
-                       check=True, capture_output=True)  # fmt: skip
+        old_code = ROOT if args.against is None else Path(tmp) / "old"
+        if args.against is not None:
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old_code), args.against],
+                check=True, capture_output=True,
+            )  # fmt: skip
         try:
             versions = {
                 "old": (old_code, import_path(old_code, Path(tmp) / "view-old")),
@@ -188,13 +196,14 @@ def main() -> None:
             }
             for tree, path in versions.values():
                 warm(tree, path)
-            print(f"old: {args.against}, new: the working tree; overrides {args.overrides}")
+            print(f"old: {args.against or 'the working tree'}, new: the working tree; overrides {overrides}")
             for name in args.scenarios or full_3d_scenarios():
-                compare(name, versions, args.repeats, args.overrides)
+                compare(name, versions, args.repeats, overrides)
         finally:
-            subprocess.run(
-                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old_code)], check=False
-            )
+            if args.against is not None:
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old_code)], check=False
+                )
 
 
 if __name__ == "__main__":

@@ -108,6 +108,7 @@ def run(
         "evaluations": model.contact.calls,
         "us_per_evaluation": 1e6 * contact / max(model.contact.calls, 1),
         "us_per_tick": 1e6 * blocks / max(len(stamps), 1),
+        "table_detections": model.contact.table_detections,
     }
 
 
@@ -145,6 +146,11 @@ def main() -> None:
             flush=True,
         )
         print(f"{'':36s} worst period at tick {r['worst_tick']}{cause}; {r['gc_runs']} gc runs in the run")
+        served, scanned = r["table_detections"]
+        if served + scanned:
+            print(
+                f"{'':36s} geometry tables: {100 * served / (served + scanned):.1f} % of the pair detections"
+            )
         if args.also_2d:
             print(f"{'':36s} 2D backend: RTF {rtf_2d(name, args.sim_time, args.overrides):.3f}", flush=True)
 

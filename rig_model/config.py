@@ -101,6 +101,10 @@ class ModelConfig(StrictModel):
     ``rollerrig.rig_model.contact.DEFAULT_CONTACT_DAMPING``. ``min_rolling_speed`` V_min [m/s, scaled]: the
     floor of the rolling speed in the creepages (low-speed creep regularisation); ``None`` uses
     ``rollerrig.rig_model.contact.DEFAULT_MIN_ROLLING_SPEED`` (4 m/s, argued there).
+    ``contact_geometry``: ``"exact"`` scans the wheel grid for the roots of eq (12) at every
+    evaluation; ``"tabulated"`` looks them up in a table built at start over the reachable lateral
+    offset, yaw and roll and refines them exactly, falling back to the scan outside the table or
+    where its roots change (:mod:`rollerrig.rig_model.contact.kernels.tabulated`, docs/realtime.md).
     """
 
     weight_offset_factor: Annotated[float, Field(gt=-1.0, le=10.0)] | None = None
@@ -109,6 +113,7 @@ class ModelConfig(StrictModel):
     nonlinear_suspension: bool = False
     contact_damping: NonNegativeFloat | None = None
     min_rolling_speed: PositiveFloat | None = None
+    contact_geometry: Literal["exact", "tabulated"] = "exact"
     restraint: RestraintConfig = RestraintConfig()
 
 

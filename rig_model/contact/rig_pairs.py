@@ -34,6 +34,7 @@ from rollerrig.rig_model.contact.forces import (
     PairWrench,
     check_min_rolling_speed,
 )
+from rollerrig.rig_model.contact.geometry_table import TableRange, build_geometry_table
 from rollerrig.rig_model.contact.hertz import HERTZ_TABLE, MIN_CURVATURE_RATIO, effective_modulus
 from rollerrig.rig_model.contact.kalker import KALKER_TABLE
 from rollerrig.rig_model.contact.kernels import detection as detection_kernel
@@ -184,7 +185,9 @@ class RigContact:
     nominal gap is below the largest positive deviation sum of a pair (the deviated surfaces may
     touch there; a gap after the deviation gives no force, but counts in ``contact_count``).
     ``min_rolling_speed`` V_min [m/s] floors the rolling speed of the creepages
-    (:data:`rollerrig.rig_model.contact.forces.DEFAULT_MIN_ROLLING_SPEED`). ``calls`` and ``seconds``
+    (:data:`rollerrig.rig_model.contact.forces.DEFAULT_MIN_ROLLING_SPEED`). ``geometry_table``: the
+    range of the tabulated contact geometry (:mod:`rollerrig.rig_model.contact.geometry_table`, one
+    table per side, built here), None for the exact detection alone. ``calls`` and ``seconds``
     accumulate the number of evaluations and the wall time spent in the contact model (for
     benchmarks).
     """
@@ -203,6 +206,7 @@ class RigContact:
         roller_axes: np.ndarray,
         out_of_round: np.ndarray | None = None,
         min_rolling_speed: float = DEFAULT_MIN_ROLLING_SPEED,
+        geometry_table: TableRange | None = None,
     ) -> None:
         check_min_rolling_speed("RigContact", min_rolling_speed)
         self.wheel = {1: wheel_left, -1: wheel_right}
@@ -241,9 +245,21 @@ class RigContact:
             HERTZ_TABLE,
             KALKER_TABLE,
             tuple(detection_kernel.workspace(d.grid.shape[1]) for d in detectors),  # scratch, one per side
+            tuple(
+                np.zeros(0) if geometry_table is None else build_geometry_table(d, geometry_table)
+                for d in detectors
+            ),  # the geometry tables, one per side (empty: the exact detection)
             np.ascontiguousarray(geometry),
         )
         self._capacity = INITIAL_CONTACT_CAPACITY
+
+    @property
+    def table_detections(self) -> tuple[int, int]:
+        """Pair detections since the build that the geometry tables served and that fell back to
+        the scan (``geometry_table``; ``(0, 0)`` without tables)."""
+        served = sum(int(work[10][0]) for work in self.kernel_args[9])
+        scanned = sum(int(work[10][1]) for work in self.kernel_args[9])
+        return served, scanned
 
     def evaluate(
         self,

@@ -45,6 +45,7 @@ from rollerrig.rig_model.contact.kernels import detection as detection_kernel
 from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.contact.kernels import out_of_round as out_of_round_kernel
 from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
+from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
 N_LOADS = 17
@@ -103,7 +104,7 @@ def rig_evaluate(
     origins, parameters, Hertz and Kalker tables, scratch, out-of-round geometry; the roller angles of
     ``state`` feed the latter). Returns the status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is
     False)."""
-    wheels, rollers, grids, pieces, bounds, band, params, hertz, kalker, works, geometry = contact
+    wheels, rollers, grids, pieces, bounds, band, params, hertz, kalker, works, tables, geometry = contact
     finite, v_max = 1.0, 0.0
     for j in range(q.size):
         if not (math.isfinite(q[j]) and math.isfinite(v[j])):
@@ -130,7 +131,7 @@ def rig_evaluate(
             state[:, STATE_POSITION : STATE_POSITION + 3], rotation,
             state[:, STATE_VELOCITY : STATE_VELOCITY + 3], state[:, STATE_OMEGA : STATE_OMEGA + 3],
             state[:, STATE_ROLLER_SPEED], state[:, STATE_ROLLER_ANGLE], wheels, rollers, grids,
-            pieces, bounds, band, params, hertz, kalker, works, geometry, body, pair_out, count_out,
+            pieces, bounds, band, params, hertz, kalker, works, tables, geometry, body, pair_out, count_out,
             contact_out,
         )  # fmt: skip
     inertia, gravity, weight_z = rig[RIG_INERTIA], rig[RIG_GRAVITY], rig[RIG_WEIGHT]
@@ -178,6 +179,7 @@ kernel_cache.flush_stale(
     sys.modules[__name__],
     [
         detection_kernel.__file__,
+        tabulated_kernel.__file__,
         force_kernel.__file__,
         pairs_kernel.__file__,
         profiles.__file__,

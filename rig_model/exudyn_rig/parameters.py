@@ -23,6 +23,7 @@ import numpy as np
 
 from rollerrig.rig_model.config import RigModelConfig, UncertaintyConfig
 from rollerrig.rig_model.contact import DEFAULT_CONTACT_DAMPING, DEFAULT_MIN_ROLLING_SPEED, RigContact
+from rollerrig.rig_model.contact.geometry_table import TableRange
 from rollerrig.rig_model.exudyn_rig.disturbances import DIRECTIONS, ParameterFactors, RollerImbalance
 from rollerrig.rig_model.out_of_round import N_GEOMETRY, pack_rotors
 from rollerrig.rig_model.profiles import Mirrored, build_profile
@@ -262,4 +263,5 @@ def rig_contact(config: RigModelConfig, params: RigParameters) -> RigContact:
             dtype=float,
         ).reshape(-1, N_GEOMETRY),
         min_rolling_speed=min_speed,
+        geometry_table=TableRange() if model.contact_geometry == "tabulated" else None,
     )

@@ -80,7 +80,9 @@ BOUND_SUBSAMPLES = 16
 COL_P_WHEEL, COL_P_ROLLER, COL_NORMAL, COL_TANGENT_LONG, COL_TANGENT_LAT = 0, 3, 6, 9, 12
 COL_PENETRATION, COL_X_W, COL_Y_W, COL_X_R, COL_Y_R = 15, 16, 17, 18, 19
 COL_CURVATURE_WHEEL, COL_CURVATURE_ROLLER = 20, 22
-N_COLS = 24
+#: Where the root came from: the branch of eq (9) (+1 or -1) and the roller piece's index.
+COL_BRANCH, COL_PIECE = 24, 25
+N_COLS = 26
 
 _HEAD = 6  # kind, scale, offset, p0, p1, n
 Arr = np.ndarray
@@ -353,10 +355,12 @@ def _refine(
 
 
 @njit(cache=True, error_model="numpy")
-def _contact(roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: float, out_row: Arr) -> bool:
-    """Recover all coordinates at a refined root and apply the acceptance conditions (paper:
-    indentation, convexity, analytic conditions); fills ``out_row`` (columns ``COL_*``) and
-    returns True if accepted."""
+def _contact(
+    roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: float, sg: float, out_row: Arr
+) -> bool:
+    """Recover all coordinates at a refined root (of branch ``sg``) and apply the acceptance
+    conditions (paper: indentation, convexity, analytic conditions); fills ``out_row`` (columns
+    ``COL_*`` but ``COL_PIECE``, which the caller knows) and returns True if accepted."""
     xw, nx, ny, nz, h = st[1], st[3], st[4], st[5], st[6]
     qx, qz, w, wp, wpp, yr, f, inside = st[9], st[10], st[11], st[12], st[13], st[14], st[15], st[16]
     if abs(f) > F_TOL or not inside:
@@ -393,6 +397,7 @@ def _contact(roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: floa
     out_row[14] = nrx * tl1 - nry * tl0
     out_row[15], out_row[16], out_row[17], out_row[18], out_row[19] = pen, xw, yw, xr, yr
     out_row[20], out_row[21], out_row[22], out_row[23] = kw0, kw1, kr0, kr1
+    out_row[COL_BRANCH] = sg
     return True
 
 
@@ -448,7 +453,7 @@ def _add(
         bigger[:n_found] = found
         found = bigger
     row = found[n_found]
-    if not _contact(roller, yw, st, pose, max_pen, row):
+    if not _contact(roller, yw, st, pose, max_pen, sg, row):
         return found, n_found
     for q in range(n_found):
         d = math.sqrt((row[0] - found[q, 0]) ** 2 + (row[1] - found[q, 1]) ** 2 + (row[2] - found[q, 2]) ** 2)
@@ -462,12 +467,14 @@ def workspace(n: int) -> tuple:
     inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64, the contact rows (4, N_COLS),
     which :func:`detect_into` grows when a pose has more contacts, the 12 pose values
     (:func:`_pose_into`) and (3, 3) plus six 3-vectors for the caller's wheel frame and motions
-    (:func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`). Values outside the window of a
-    detection are left as they were."""
+    (:func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`), and two counters: detections
+    served by a geometry table, detections that ran the scan
+    (:func:`rollerrig.rig_model.contact.kernels.tabulated.detect_tabulated`). Values outside the
+    window of a detection are left as they were."""
     return (
         np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
         np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
-        np.empty(12), np.zeros((9, 3)),
+        np.empty(12), np.zeros((9, 3)), np.zeros(2),
     )  # fmt: skip
 
 
@@ -820,7 +827,7 @@ def detect_into(
     (``COL_*``), piece by piece, sign-change brackets before near-tangent ones, in grid order
     (the caller sorts them by ``y_w``). The grid is evaluated on the window of the gap bound
     (:func:`_gap_window`, ``bounds`` of :func:`pack_bounds`)."""
-    slope, y_axis, f, inside, key, g, cand, found, pose_buffer, _ = work
+    slope, y_axis, f, inside, key, g, cand, found, pose_buffer, _, _ = work
     pose = _pose_into(R, O, pose_buffer)
     k_lo, k_hi = _gap_window(pose, grid, bounds, max_penetration)
     if k_hi <= k_lo:
@@ -828,13 +835,15 @@ def detect_into(
     span = _grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
     n_found = 0
     o = 1
-    for _ in range(int(pieces[0])):
+    for p in range(int(pieces[0])):
         curved, keys, ys, gtab, start, o = _piece(pieces, o)
         _piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, span)
+        n_before = n_found
         found, n_found = _piece_contacts(
             wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_penetration, cand, found,
             n_found, span,
         )  # fmt: skip
+        found[n_before:n_found, COL_PIECE] = p
     return found, n_found
 
 
@@ -854,7 +863,7 @@ def detect(
     work = (
         np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
         np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
-        np.empty(12), np.zeros((9, 3)),
+        np.empty(12), np.zeros((9, 3)), np.zeros(2),
     )  # fmt: skip
     found, n_found = detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
     return found[:n_found].copy()
@@ -882,10 +891,12 @@ def detect_on_grid(
     o = 1
     for p in range(int(pieces[0])):
         curved, keys, ys, _, start, o = _piece(pieces, o)
+        n_before = n_found
         found, n_found = _piece_contacts(
             wheel, roller, grid, curved, keys, ys, start, f[p], inside[p], key[p], pose, max_penetration,
             cand, found, n_found, (0, grid.shape[1], 0, grid.shape[1]),
         )  # fmt: skip
+        found[n_before:n_found, COL_PIECE] = p
     return found[:n_found].copy()
 
 

@@ -2,7 +2,8 @@
 :class:`rollerrig.rig_model.contact.rig_pairs.RigContact`.
 
 :func:`rig_pairs`: from the body states, per pair the wheel frame (:func:`wheel_frame`), the
-detection (:func:`rollerrig.rig_model.contact.kernels.detection.detect`), the sort by ``y_w`` and the
+detection (:func:`rollerrig.rig_model.contact.kernels.detection.detect`, or its tabulated form
+:func:`rollerrig.rig_model.contact.kernels.tabulated.detect_tabulated`), the sort by ``y_w`` and the
 wrench (:func:`rollerrig.rig_model.contact.kernels.forces.wrench_into`) of each contact, summed per pair,
 per wheelset and per roller into preallocated arrays.
 """
@@ -17,7 +18,7 @@ from numba import njit
 
 from rollerrig.rig_model import kernel_cache, profiles
 from rollerrig.rig_model import out_of_round as out_of_round_geometry
-from rollerrig.rig_model.contact.kernels import detection, forces, out_of_round
+from rollerrig.rig_model.contact.kernels import detection, forces, out_of_round, tabulated
 from rollerrig.rig_model.contact.kernels.detection import (
     COL_CURVATURE_ROLLER,
     COL_CURVATURE_WHEEL,
@@ -28,10 +29,10 @@ from rollerrig.rig_model.contact.kernels.detection import (
     COL_TANGENT_LAT,
     COL_TANGENT_LONG,
     COL_Y_W,
-    detect_into,
 )
 from rollerrig.rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
 from rollerrig.rig_model.contact.kernels.out_of_round import deviate_contact
+from rollerrig.rig_model.contact.kernels.tabulated import detect_tabulated
 
 Arr = np.ndarray
 
@@ -74,8 +75,8 @@ def rig_pairs(
     position: Arr, rotation: Arr, velocity: Arr, angular_velocity: Arr, roller_speed: Arr,
     roller_angle: Arr,
     wheels: tuple, rollers: tuple, grids: tuple, pieces: tuple, bounds: tuple,
-    band_origin: Arr, params: Arr, hertz_table: Arr, kalker_table: Arr, works: tuple, geometry: Arr,
-    body_out: Arr, pair_out: Arr, count_out: Arr, contact_out: Arr,
+    band_origin: Arr, params: Arr, hertz_table: Arr, kalker_table: Arr, works: tuple, tables: tuple,
+    geometry: Arr, body_out: Arr, pair_out: Arr, count_out: Arr, contact_out: Arr,
 ) -> int:  # fmt: skip
     """Contact loads of the four pairs from the body states (``RigContact.evaluate``, same
     operations in the same order): for pair ``k`` of ``(wheelset i, side)`` the wheel frame
@@ -89,6 +90,8 @@ def rig_pairs(
     the roller band frame origins per pair; ``params`` the ``N_RIG_PARAMS`` values (the last,
     ``params[8]``, the detection's bound on the nominal gap, 0 when all round); the Hertz and
     Kalker tables; ``works`` ``(left, right)`` scratch arrays of :func:`workspace` for the two wheel grids;
+    ``tables`` ``(left, right)`` the geometry tables of
+    :mod:`rollerrig.rig_model.contact.kernels.tabulated` (empty: the exact detection, as it is);
     ``geometry`` the out-of-round rotors (rows: front and rear wheelset, front and rear roller,
     :func:`rollerrig.rig_model.out_of_round.geometry`), or no rows when all are round: then the contacts
     are the detected ones as they are (the roller angles unused), else each detected contact
@@ -126,9 +129,10 @@ def rig_pairs(
         wheel_velocity[1] = velocity[i, 1] + (wz * lx - wx * lz)
         wheel_velocity[2] = velocity[i, 2] + (wx * ly - wy * lx)
         roller_omega[1] = roller_speed[i]
-        rows, n = detect_into(
-            r_wheel, origin, wheels[s], rollers[s], grids[s], pieces[s], bounds[s], max_pen, works[s]
-        )
+        rows, n = detect_tabulated(
+            r_wheel, origin, wheels[s], rollers[s], grids[s], pieces[s], bounds[s], max_pen, works[s],
+            tables[s],
+        )  # fmt: skip
         count_out[k] = n
         if n > capacity:
             status = RIG_CAPACITY
@@ -208,6 +212,7 @@ kernel_cache.flush_stale(
     sys.modules[__name__],
     [
         detection.__file__,
+        tabulated.__file__,
         forces.__file__,
         profiles.__file__,
         out_of_round.__file__,
