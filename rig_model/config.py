@@ -130,6 +130,11 @@ class SolverConfig(StrictModel):
     ``minimum_step``; ``False`` turns such a failure into an error at once.
     ``max_lateral_displacement`` [m] and ``max_speed`` [rad/s] bound the state: crossing them
     stops the run with :class:`rollerrig.rig_model.exudyn_rig.model.RigSimulationError` (divergence guard).
+    ``rig_loads``: how the contact and motor loads enter Exudyn with the explicit solvers:
+    ``"object"`` one ``ObjectGenericODE2`` whose force user function gives the generalized forces
+    of the wheelsets, the bogie and the rollers (one Python call per evaluation), ``"callbacks"``
+    seven load user functions. The implicit solver always takes the callbacks: its Newton
+    Jacobian would differentiate an object's user function numerically, coordinate by coordinate.
     """
 
     kind: Literal["implicit", "explicit", "variable"] = "implicit"
@@ -145,6 +150,7 @@ class SolverConfig(StrictModel):
     minimum_step: PositiveFloat = 1.0e-7
     max_lateral_displacement: PositiveFloat = 0.02
     max_speed: PositiveFloat = 400.0
+    rig_loads: Literal["object", "callbacks"] = "object"
 
 
 class ImbalanceConfig(StrictModel):

@@ -95,8 +95,10 @@ def test_state_unpacking_matches_exudyn_node_outputs() -> None:
 
 
 class CheckedLoads(RigModel):
-    """A RigModel whose seven Exudyn load functions compare, at every call, what they return
-    with a fresh evaluation (by ``reference``) of the configuration Exudyn evaluates them in."""
+    """A RigModel whose seven Exudyn load functions, or its one force object, compare at every
+    call what they return with a fresh evaluation (by ``reference``) of the configuration Exudyn
+    evaluates them in; the object's generalized forces from the loads by numpy (the body-frame
+    torque ``A^T tau`` of a rotation-vector node)."""
 
     NAMES = ("force0", "force1", "torque0", "torque1", "bogie", "roller0", "roller1")
 
@@ -111,6 +113,32 @@ class CheckedLoads(RigModel):
         return type(f)(
             (wrapped[0], wrapped[1]), (wrapped[2], wrapped[3]), wrapped[4], (wrapped[5], wrapped[6])
         )
+
+    def force_function(self):
+        fn = super().force_function()
+        if fn is None:
+            return None
+
+        def force(mbs, t, item, q, q_t):
+            value = np.array(fn(mbs, t, item, q, q_t))
+            q_all, v_all = self._current()
+            nodes = [*self.system.wheelset_ode2, self.system.bogie_ode2]
+            own = np.concatenate([q_all[k : k + 6] for k in nodes] + [q_all[self.system.roller_ode2]])
+            np.testing.assert_array_equal(q, own)  # the object sits on the wheelsets, bogie, rollers
+            self.reference._evaluate(q_all, v_all)
+            loads, expected = self.reference._loads, np.zeros(20)
+            for i, k in enumerate(nodes):
+                rotation = rotation_matrix(q_all[k + 3 : k + 6])
+                if i < 2:
+                    expected[6 * i : 6 * i + 3] = loads[6 * i : 6 * i + 3]
+                torque = loads[6 * i + 3 : 6 * i + 6] if i < 2 else loads[12:15]
+                expected[6 * i + 3 : 6 * i + 6] = rotation.T @ torque
+            expected[18:20] = loads[15:17]
+            np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-12)
+            self.checked.append("object")
+            return value
+
+        return force
 
     def _checked(self, name: str, fn):
         slices = {
@@ -129,17 +157,28 @@ class CheckedLoads(RigModel):
         return load
 
 
-def test_every_load_is_that_of_its_own_state() -> None:
-    """One computation per solver evaluation serves all seven loads (and RK44's first stage
-    reuses the tick's evaluation): each load equals a fresh evaluation of the configuration
-    Exudyn evaluates it in, for every solver, through a hunting start with traction."""
-    for kind, step in (("explicit", 5e-4), ("implicit", 2e-4), ("variable", 1e-3)):
-        reference = RigModel(_config(kind=kind, step=step, bogie_offset_y=6e-4))
-        model = CheckedLoads(_config(kind=kind, step=step, bogie_offset_y=6e-4), reference)
-        model.apply([0.3, -0.2], [1.0, 1.0])
-        reference.apply([0.3, -0.2], [1.0, 1.0])
-        model.advance(0.01, lambda t, model=model: model.measure())
-        assert model._failure is None, (kind, model._failure)
+@pytest.mark.parametrize(
+    ("kind", "step", "rig_loads"),
+    [("explicit", 5e-4, "object"), ("explicit", 5e-4, "callbacks"), ("implicit", 2e-4, "object"),
+     ("variable", 1e-3, "object")],
+)  # fmt: skip
+def test_every_load_is_that_of_its_own_state(kind: str, step: float, rig_loads: str) -> None:
+    """One computation per solver evaluation serves all seven loads or the one force object (and
+    RK44's first stage reuses the tick's evaluation): each equals a fresh evaluation of the
+    configuration Exudyn evaluates it in, for every solver, through a hunting start with
+    traction. The implicit solver takes the seven loads whatever ``solver.rig_loads`` says."""
+    configs = [_config(kind=kind, step=step, bogie_offset_y=6e-4) for _ in range(2)]
+    for cfg in configs:
+        cfg.solver.rig_loads = rig_loads
+    reference = RigModel(configs[0])
+    model = CheckedLoads(configs[1], reference)
+    model.apply([0.3, -0.2], [1.0, 1.0])
+    reference.apply([0.3, -0.2], [1.0, 1.0])
+    model.advance(0.01, lambda t, model=model: model.measure())
+    assert model._failure is None, (kind, model._failure)
+    if kind != "implicit" and rig_loads == "object":
+        assert len(model.checked) >= 20 and set(model.checked) == {"object"}
+    else:
         assert len(model.checked) >= 7 * 20, (kind, len(model.checked))
         assert set(model.checked) == set(CheckedLoads.NAMES)
 

@@ -21,7 +21,10 @@ offset that makes it carry its static load.
 
 Loads: the weight offset force of every vehicle body (mass-weight mismatch), and Python user
 functions for the wheel-roller contact and the motor torques (the ``loads`` object's
-callbacks, :class:`RigLoads`). Step hook: ``loads.pre_step``.
+callbacks, :class:`RigLoads`): with the explicit solvers one ``ObjectGenericODE2`` on the two
+wheelsets, the bogie and the two rollers whose force user function gives them all
+(``solver.rig_loads = "object"``), else seven load user functions. Step hook:
+``loads.pre_step``.
 """
 
 from __future__ import annotations
@@ -33,7 +36,13 @@ from typing import NamedTuple, Protocol
 
 import exudyn as exu
 import numpy as np
-from exudyn.itemInterface import LoadCoordinate, MarkerNodeCoordinate, Node1D, ObjectRotationalMass1D
+from exudyn.itemInterface import (
+    LoadCoordinate,
+    MarkerNodeCoordinate,
+    Node1D,
+    ObjectGenericODE2,
+    ObjectRotationalMass1D,
+)
 from exudyn.utilities import RigidBodyInertia
 
 from rollerrig.rig_model.config import RigModelConfig, SolverConfig
@@ -103,6 +112,11 @@ class RigLoads(Protocol):
 
     def load_functions(self) -> RigLoadFunctions: ...
 
+    def force_function(self) -> Callable | None:
+        """The force user function ``f(mbs, t, item, q, q_t) -> generalized forces`` of one
+        ``ObjectGenericODE2`` on (front wheelset, rear wheelset, bogie, front roller, rear roller),
+        or None for the seven load functions."""
+
     def pre_step(self, mbs: exu.MainSystem, t: float) -> bool: ...
 
 
@@ -117,6 +131,7 @@ class ExudynRig:
     roller_node: list[int]
     wheelset_ode2: list[int]  # first ODE2 coordinate of each wheelset node
     roller_ode2: list[int]
+    bogie_ode2: int
 
 
 def bump_stop_force(displacement: float, gap: np.ndarray, force: np.ndarray) -> float:
@@ -260,14 +275,20 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         show=False,
     )
 
-    # loads: contact, motor torques (created, and so evaluated, in this order) -------------
-    f = loads.load_functions()
-    for i, name in enumerate(WHEELSET_NAMES):
-        mbs.CreateForce(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_force[i])
-        mbs.CreateTorque(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_torque[i])
-    mbs.CreateTorque(itemNumber=bogie, loadVectorUserFunction=f.bogie_torque)
-    for j in range(2):
-        mbs.AddLoad(LoadCoordinate(markerNumber=roller_marker[j], loadUserFunction=f.roller_load[j]))
+    # loads: contact, motor torques (as one force object, or seven loads created, and so
+    # evaluated, in this order) -----------------------------------------------------------------
+    force_object = loads.force_function()
+    if force_object is not None:
+        nodes = [*(node_index[n] for n in WHEELSET_NAMES), node_index["bogie"], *roller_node]
+        mbs.AddObject(ObjectGenericODE2(nodeNumbers=nodes, forceUserFunction=force_object))
+    else:
+        f = loads.load_functions()
+        for i, name in enumerate(WHEELSET_NAMES):
+            mbs.CreateForce(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_force[i])
+            mbs.CreateTorque(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_torque[i])
+        mbs.CreateTorque(itemNumber=bogie, loadVectorUserFunction=f.bogie_torque)
+        for j in range(2):
+            mbs.AddLoad(LoadCoordinate(markerNumber=roller_marker[j], loadUserFunction=f.roller_load[j]))
     mbs.SetPreStepUserFunction(loads.pre_step)
     mbs.Assemble()
     return ExudynRig(
@@ -278,6 +299,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         roller_node=roller_node,
         wheelset_ode2=[mbs.GetNodeODE2Index(node_index[n]) for n in WHEELSET_NAMES],
         roller_ode2=[mbs.GetNodeODE2Index(n) for n in roller_node],
+        bogie_ode2=mbs.GetNodeODE2Index(node_index["bogie"]),
     )
 
 

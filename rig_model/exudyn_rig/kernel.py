@@ -49,6 +49,8 @@ from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
 N_LOADS = 17
+#: Generalized forces of the one force object (:func:`generalized_forces`): 3 nodes x 6 + 2 rollers.
+N_GENERALIZED = 20
 LOAD_FORCE = (0, 6)  # offsets of the wheelset forces
 LOAD_TORQUE = (3, 9)  # offsets of the wheelset torques
 LOAD_BOGIE = 12
@@ -159,6 +161,35 @@ def rig_evaluate(
             -(omega * omega) * uz - alpha * ux - body[i, pairs_kernel.BODY_ROLLER_FORCE + 2] - weight_z
         )
     return status
+
+
+@njit(cache=True, error_model="numpy")
+def generalized_forces(
+    q: np.ndarray,
+    bogie_index: int,
+    rotation: np.ndarray,
+    loads: np.ndarray,
+    scratch: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The loads of :func:`rig_evaluate` as the generalized forces ``out`` (:data:`N_GENERALIZED`)
+    of the rig's one force object (``ObjectGenericODE2`` on the nodes front wheelset, rear
+    wheelset, bogie: displacement and rotation vector each; front roller, rear roller: their
+    angle). A rotation-vector (Lie group) node takes the torque in its body frame, ``A^T tau``,
+    with ``A`` from its rotation vector (the wheelsets': ``rotation``; the bogie's from ``q`` at
+    ``bogie_index``, into ``scratch`` (3, 3)); the forces and the roller loads as they are."""
+    for i in range(2):
+        f, t = LOAD_FORCE[i], LOAD_TORQUE[i]
+        r = rotation[i]
+        for j in range(3):
+            out[6 * i + j] = loads[f + j]
+            out[6 * i + 3 + j] = r[0, j] * loads[t] + r[1, j] * loads[t + 1] + r[2, j] * loads[t + 2]
+    rotation_from_vector(q[bogie_index + 3], q[bogie_index + 4], q[bogie_index + 5], scratch)
+    b = LOAD_BOGIE
+    for j in range(3):
+        out[12 + j] = 0.0
+        out[15 + j] = scratch[0, j] * loads[b] + scratch[1, j] * loads[b + 1] + scratch[2, j] * loads[b + 2]
+    out[18], out[19] = loads[LOAD_ROLLER[0]], loads[LOAD_ROLLER[1]]
 
 
 def entry_point(kernel: Callable) -> Callable:

@@ -120,9 +120,15 @@ class RigModel:
         self._support = np.zeros((2, 3))
         self._health = np.array([1.0, 0.0, 0.0])  # finite, max |v|, max |Gy| of the last evaluation
         self._fused_loads = not config.solver.loads_jacobian
+        self._one_force_object = config.solver.kind != "implicit" and config.solver.rig_loads == "object"
+        self._generalized = np.zeros(rig_kernel.N_GENERALIZED)
+        self._bogie_rotation = np.zeros((3, 3))
+        self._bogie_index = -1  # first ODE2 coordinate of the bogie node, once the system is built
         self._kernel = rig_kernel.rig_evaluate
+        self._generalize = rig_kernel.generalized_forces
         self.system = build_system(config, p, self.equilibrium, self)
         self.mbs = self.system.mbs
+        self._bogie_index = self.system.bogie_ode2
         self.sensors = Sensors(config.disturbances.noise, sample_time, 2, devices=config.devices)
         self.drives = RigDrives.of(config.devices, config.rig, sample_time, 2)  # None: ideal
         self._settings = solver_settings(config.solver)
@@ -143,10 +149,15 @@ class RigModel:
         self.steps = 0
         self.time = 0.0
         # the outputs of the initial state now: the first measure() finds them, and the compiled
-        # kernel's first call (numba loading it from its cache, ~20 ms) is paid by the build,
-        # not by the first HIL period; from then on it is called without type dispatch
+        # kernels' first calls (numba loading them from its cache, ~20 ms) are paid by the build,
+        # not by the first HIL period; from then on they are called without type dispatch
         self._evaluate_current()
+        self._generalize(
+            self._current()[0], self._bogie_index, self._rotation, self._loads, self._bogie_rotation,
+            self._generalized,
+        )  # fmt: skip
         self._kernel = rig_kernel.entry_point(rig_kernel.rig_evaluate)
+        self._generalize = rig_kernel.entry_point(rig_kernel.generalized_forces)
         self.contact.calls, self.contact.seconds = 0, 0.0  # contact_share counts from here
 
     # ---------------------------------------------------------------------------------- ports
@@ -266,6 +277,24 @@ class RigModel:
         """The seven load user functions (:func:`.builder.view_load_functions`, this package's): the
         first evaluates every load of the state, all return views of :attr:`_loads`."""
         return view_load_functions(self._evaluate_loads, self._loads, self._fused_loads)
+
+    def force_function(self) -> Callable | None:
+        """The force user function of the one force object (``solver.rig_loads = "object"`` with
+        an explicit solver, :func:`.builder.build_system`): every load of the configuration Exudyn
+        evaluates now, as generalized forces (:func:`.kernel.generalized_forces`); else None."""
+        return self._force_object if self._one_force_object else None
+
+    def _force_object(self, mbs: exu.MainSystem, t: float, item: int, q: list, q_t: list) -> np.ndarray:
+        """Exudyn's call of the force object: its arguments (Python lists of the object's
+        coordinates) are not used, the state is read as numpy arrays once."""
+        q_all, v_all = self._current()
+        self._evaluate(q_all, v_all, compute_contact=not self._reuse_contact)
+        self._reuse_contact = False
+        self._outputs_of = None
+        self._generalize(
+            q_all, self._bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized
+        )
+        return self._generalized
 
     def _evaluate_loads(self) -> None:
         """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`)."""
