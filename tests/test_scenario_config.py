@@ -284,11 +284,13 @@ def test_every_scenario_file_is_listed() -> None:
 
 def test_out_of_round_variants_are_scenario2_with_the_published_defects(scenarios) -> None:
     """The out-of-round variants differ from ``scenario2_imbalance_synchronous`` only in the
-    wheels' out-of-roundness, the canceller's 4 harmonics and the acceptance; at full scale
-    (lengths x phi_L) the polygon is of order 3 and 0.1 mm, the flat 50 mm long and as deep as
-    the sagitta ``L^2 / (8 R)`` of a fresh flat on the 0.46 m wheel (0.68 mm); the rollers stay
-    round."""
+    wheels' out-of-roundness, the canceller's 4 harmonics and the acceptance (and the wheel flat
+    in its contact geometry: the exact scan, docs/scenarios.md, "Tabulated contact geometry"); at
+    full scale (lengths x phi_L) the polygon is of order 3 and 0.1 mm, the flat 50 mm long and as
+    deep as the sagitta ``L^2 / (8 R)`` of a fresh flat on the 0.46 m wheel (0.68 mm); the rollers
+    stay round."""
     ref = scenarios["scenario2_imbalance_synchronous"].config.model_dump()
+    assert scenarios["scenario2_wheel_flat_synchronous"].config.model.contact_geometry == "exact"
     for name in OUT_OF_ROUND:
         assert scenarios[name].config.hil.filter.harmonics == 4
         a, b = scenarios[name].config.model_dump(), dict(ref)
@@ -297,6 +299,7 @@ def test_out_of_round_variants_are_scenario2_with_the_published_defects(scenario
                 d.pop(key)
             d["disturbances"] = {k: v for k, v in d["disturbances"].items() if k != "out_of_round"}
             d["hil"] = {k: v for k, v in d["hil"].items() if k != "filter"}
+            d["model"] = {k: v for k, v in d["model"].items() if k != "contact_geometry"}
         assert a == b, name
     phi_l = scenarios["scenario2_polygon_synchronous"].rig.scaling.length
     poly = scenarios["scenario2_polygon_synchronous"].config.disturbances.out_of_round

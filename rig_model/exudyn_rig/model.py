@@ -44,7 +44,7 @@ import numpy as np
 
 from rollerrig.rig_model.base.vehicle import ProfileConfig
 from rollerrig.rig_model.config import RigModelConfig, SolverConfig
-from rollerrig.rig_model.contact import INITIAL_CONTACT_CAPACITY, PAIRS, RigContact, RigContactResult
+from rollerrig.rig_model.contact import INITIAL_CONTACT_CAPACITY, PAIRS, RigContact
 from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 from rollerrig.rig_model.devices import RigDrives
@@ -57,14 +57,14 @@ from rollerrig.rig_model.exudyn_rig.builder import (
     view_load_functions,
 )
 from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
-from rollerrig.rig_model.exudyn_rig.kinematics import rotation_y
+from rollerrig.rig_model.exudyn_rig.force_object import ForceObject
 from rollerrig.rig_model.exudyn_rig.parameters import (
-    ROLLER_NAMES,
     WHEELSET_NAMES,
     RigParameters,
     rig_contact,
     rig_parameters,
 )
+from rollerrig.rig_model.exudyn_rig.views import RigViews
 from rollerrig.rig_model.sensors import RigMeasurements, RigTruth, Sensors
 
 
@@ -96,7 +96,7 @@ def _standing_equilibrium(config: RigModelConfig, params: RigParameters, contact
         ) from None
 
 
-class RigModel:
+class RigModel(RigViews):
     """The scaled rig as an Exudyn system behind the rig ports (see the module docstring).
 
     ``RigModel(config, sample_time)`` builds and assembles the system in static equilibrium;
@@ -120,15 +120,13 @@ class RigModel:
         self._support = np.zeros((2, 3))
         self._health = np.array([1.0, 0.0, 0.0])  # finite, max |v|, max |Gy| of the last evaluation
         self._fused_loads = not config.solver.loads_jacobian
-        self._one_force_object = config.solver.kind != "implicit" and config.solver.rig_loads == "object"
-        self._generalized = np.zeros(rig_kernel.N_GENERALIZED)
-        self._bogie_rotation = np.zeros((3, 3))
-        self._bogie_index = -1  # first ODE2 coordinate of the bogie node, once the system is built
+        one_object = config.solver.kind != "implicit" and config.solver.rig_loads == "object"
+        self._force_object = (
+            ForceObject(self._evaluate_loads, self._loads, self._rotation) if one_object else None
+        )
         self._kernel = rig_kernel.rig_evaluate
-        self._generalize = rig_kernel.generalized_forces
         self.system = build_system(config, p, self.equilibrium, self)
         self.mbs = self.system.mbs
-        self._bogie_index = self.system.bogie_ode2
         self.sensors = Sensors(config.disturbances.noise, sample_time, 2, devices=config.devices)
         self.drives = RigDrives.of(config.devices, config.rig, sample_time, 2)  # None: ideal
         self._settings = solver_settings(config.solver)
@@ -152,12 +150,9 @@ class RigModel:
         # kernels' first calls (numba loading them from its cache, ~20 ms) are paid by the build,
         # not by the first HIL period; from then on they are called without type dispatch
         self._evaluate_current()
-        self._generalize(
-            self._current()[0], self._bogie_index, self._rotation, self._loads, self._bogie_rotation,
-            self._generalized,
-        )  # fmt: skip
+        if self._force_object is not None:
+            self._force_object.bind(self.system.bogie_ode2, self._current()[0])
         self._kernel = rig_kernel.entry_point(rig_kernel.rig_evaluate)
-        self._generalize = rig_kernel.entry_point(rig_kernel.generalized_forces)
         self.contact.calls, self.contact.seconds = 0, 0.0  # contact_share counts from here
 
     # ---------------------------------------------------------------------------------- ports
@@ -278,35 +273,24 @@ class RigModel:
         first evaluates every load of the state, all return views of :attr:`_loads`."""
         return view_load_functions(self._evaluate_loads, self._loads, self._fused_loads)
 
-    def force_function(self) -> Callable | None:
+    def force_function(self) -> ForceObject | None:
         """The force user function of the one force object (``solver.rig_loads = "object"`` with
-        an explicit solver, :func:`.builder.build_system`): every load of the configuration Exudyn
-        evaluates now, as generalized forces (:func:`.kernel.generalized_forces`); else None."""
-        return self._force_object if self._one_force_object else None
+        an explicit solver, :mod:`.force_object`), else None (the seven load functions)."""
+        return self._force_object
 
-    def _force_object(self, mbs: exu.MainSystem, t: float, item: int, q: list, q_t: list) -> np.ndarray:
-        """Exudyn's call of the force object: its arguments (Python lists of the object's
-        coordinates) are not used, the state is read as numpy arrays once."""
-        q_all, v_all = self._current()
-        self._evaluate(q_all, v_all, compute_contact=not self._reuse_contact)
-        self._reuse_contact = False
-        self._outputs_of = None
-        self._generalize(
-            q_all, self._bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized
-        )
-        return self._generalized
-
-    def _evaluate_loads(self) -> None:
-        """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`)."""
+    def _evaluate_loads(self) -> np.ndarray:
+        """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`);
+        returns its ODE2 coordinates."""
         q, v = self._current()
         if not self._fused_loads:  # loads evaluated one by one (numerical load Jacobians)
             last = self._last_state
             if last is not None and np.array_equal(q, last[0]) and np.array_equal(v, last[1]):
-                return
+                return q
             self._last_state = (q.copy(), v.copy())
         self._evaluate(q, v, compute_contact=not self._reuse_contact)
         self._reuse_contact = False
         self._outputs_of = None
+        return q
 
     def _fail(self, cause: str) -> None:
         if self._failure is None:
@@ -390,35 +374,6 @@ class RigModel:
             support_force=self._support.copy(),
             **self.contact_result().per_wheel(),
         )
-
-    def body_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Position [m] and rotation matrix of every body (rollers: axis centre, spin)."""
-        poses = {}
-        for name, n in self.system.node_index.items():
-            pos = np.asarray(self.mbs.GetNodeOutput(n, exu.OutputVariableType.Position))
-            rot = np.asarray(self.mbs.GetNodeOutput(n, exu.OutputVariableType.RotationMatrix))
-            poses[name] = (pos, rot.reshape(3, 3))
-        self._evaluate_current()
-        for j, name in enumerate(ROLLER_NAMES):
-            angle = float(self._state[j, rig_kernel.STATE_ROLLER_ANGLE])
-            poses[name] = (self.parameters.roller_axes[j].copy(), rotation_y(angle))
-        return poses
-
-    def contact_result(self) -> RigContactResult:
-        """The contact evaluation of the current state (the one the loads see): loads per body
-        and, in ``pairs``, every contact point with its forces (band frame of its roller)."""
-        self._evaluate_current()
-        return RigContactResult.from_arrays(
-            self._body.copy(), self._pairs.copy(), self._count.copy(), self._values.copy()
-        )
-
-    def contact_points(self) -> list[dict[str, object]]:
-        """Contact points [m] and the contact force on each wheel [N, scaled], global frame, with
-        the pair name and the normal force: the points of :meth:`contact_result` shifted from
-        their roller's band frame (parallel to the global frame) by its origin."""
-        p = self.parameters
-        origins = [p.roller_axes[ws] + np.array([0.0, side * p.band_half_spacing, 0.0]) for ws, side in PAIRS]
-        return self.contact_result().points(origins)
 
     @property
     def contact_share(self) -> tuple[int, float]:

@@ -1,0 +1,113 @@
+"""Real-time pacing of the 3D smoke scenarios: the share of HIL ticks that miss their deadline,
+headless and with the dashboard and one headless Chromium page on the same machine.
+
+    .venv/bin/python benchmarks/paced.py [--scenarios NAME ...] [--sim-time S] [--no-browser]
+
+Each scenario (default: every 3D smoke scenario but the braking ones) runs with ``pacing =
+"realtime"`` (:mod:`rollerrig.pacing`: every 1 ms tick held to its wall-clock deadline, overruns
+counted):
+
+* headless: :class:`rollerrig.simulation.HilSimulation` over the scenario's duration (or
+  ``--sim-time``);
+* in the dashboard (``rollerrig.dashboard.app.serve``, the simulation in its own process) with
+  one Chromium page rendering the 3D scene in software WebGL (Playwright, the flags of
+  ``benchmarks/dashboard_cost.py``), the same simulated time.
+
+Prints per scenario the ticks, the late ticks (overruns) and their share, the worst lateness and
+the idle share (the head-room: the fraction of the paced wall time spent sleeping). Goals (issue
+21): at most 0.1 % late headless, at most 1 % with the dashboard and the page.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from dashboard_cost import Clients, load_average
+from quick import add_quick_flag, apply_quick
+
+from rollerrig.dashboard.app import serve
+from rollerrig.scenario import SCENARIO_DIR, load_scenario
+from rollerrig.simulation import HilSimulation
+
+PACED = ['pacing="realtime"']
+
+
+def smoke_3d_scenarios() -> list[str]:
+    """The shipped 3D smoke scenarios without the brake (the braking ones stop at standstill)."""
+    names = []
+    for path in sorted(SCENARIO_DIR.glob("*_smoke.toml")):
+        config = load_scenario(path).config
+        if config.backend == "3d" and not config.hil.brake.enabled:
+            names.append(path.stem)
+    return names
+
+
+def headless(name: str, sim_time: float | None) -> dict:
+    """The pacing report of a headless paced run."""
+    scenario = load_scenario(name, PACED)
+    sim = HilSimulation(scenario)
+    sim.advance(scenario.config.duration if sim_time is None else sim_time)
+    return sim.pacing_report()
+
+
+def with_dashboard(name: str, sim_time: float | None, browser: bool) -> dict:
+    """The pacing report of a paced run in the dashboard, with one Chromium page (``browser``) or
+    none."""
+    duration = load_scenario(name).config.duration if sim_time is None else sim_time
+    server, dash = serve(name, port=0, block=False, overrides=PACED)
+    clients = None
+    try:
+        clients = Clients(server.get_port(), 1 if browser else 0, "chromium")
+        session = dash.session
+        session.set_pacing("realtime")
+        session.start()
+        while session.snapshot().time < duration - 1e-9 and session.snapshot().state == "running":
+            time.sleep(0.05)
+        session.pause()
+        time.sleep(0.2)
+        snap = session.snapshot()
+        if snap.error:
+            raise SystemExit(f"simulation error: {snap.error}")
+        return dict(snap.pacing_report or {})
+    finally:
+        dash.close()
+        server.stop()
+        if clients is not None:
+            clients.close(0.0)
+
+
+def line(label: str, report: dict) -> str:
+    return (
+        f"  {label:28s} {report['ticks']:6d} ticks, {report['overruns']:5d} late "
+        f"({100 * report['overrun_share']:5.2f} %), worst {report['worst_lateness_ms']:6.1f} ms, "
+        f"idle {100 * report['idle_share']:4.1f} %"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", default=None, help="default: every 3D smoke scenario")
+    parser.add_argument(
+        "--sim-time", type=float, default=None, help="simulated seconds (default: the scenario's)"
+    )
+    parser.add_argument("--no-browser", action="store_true", help="the dashboard without a Chromium page")
+    add_quick_flag(parser)
+    args = apply_quick(
+        parser.parse_args(),
+        scenarios=["scenario2_imbalance_synchronous_smoke"],
+        sim_time=0.3,
+        no_browser=True,
+    )
+    page = "no page" if args.no_browser else "one Chromium page"
+    print(f"load average at start: {load_average()}")
+    for name in args.scenarios or smoke_3d_scenarios():
+        print(name, flush=True)
+        print(line("headless", headless(name, args.sim_time)), flush=True)
+        print(
+            line(f"dashboard, {page}", with_dashboard(name, args.sim_time, not args.no_browser)), flush=True
+        )
+
+
+if __name__ == "__main__":
+    main()
