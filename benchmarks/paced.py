@@ -62,6 +62,9 @@ def with_dashboard(name: str, sim_time: float | None, browser: bool) -> dict:
         session = dash.session
         session.set_pacing("realtime")
         session.start()
+        deadline = time.monotonic() + 60.0
+        while session.snapshot().state == "paused" and time.monotonic() < deadline:  # starting
+            time.sleep(0.01)
         while session.snapshot().time < duration - 1e-9 and session.snapshot().state == "running":
             time.sleep(0.05)
         session.pause()
