@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from rollerrig.rig_model.base.config import StrictModel
@@ -83,27 +84,53 @@ def relative_sliding(velocity: float, wheel_radius: float, omega: float) -> floa
     return (rolling - velocity) / ref
 
 
+def adhesion_mu_and_slope(law: np.ndarray, delta: float) -> tuple[float, float]:
+    """``mu(delta)`` and ``d mu / d delta`` of the creep curve (module docstring; the slope is even
+    in ``delta``); ``law = [mu_static, mu_dynamic, delta_peak, delta_decay]``
+    (:attr:`AdhesionLaw.params`). A plain function: :class:`AdhesionLaw` and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) both call it."""
+    mu_s, d_peak = float(law[0]), float(law[2])
+    d = abs(delta)
+    if d <= d_peak:
+        v = 1.0 - d / d_peak
+        m = mu_s * (1.0 - v * v * v)
+        slope = 3.0 * mu_s * v * v / d_peak
+    else:
+        mu_d, d_decay = float(law[1]), float(law[3])
+        e = (mu_s - mu_d) * math.exp(-(d - d_peak) / d_decay)
+        m = mu_d + e
+        slope = -e / d_decay
+    return (m if delta >= 0.0 else -m), slope
+
+
+def adhesion_envelope(law: np.ndarray, delta: float) -> float:
+    """The largest ``|mu|`` the contact can carry at relative sliding ``delta`` (``law`` as in
+    :func:`adhesion_mu_and_slope`): ``mu_static`` for ``|delta| <= delta_peak``, ``|mu(delta)|``
+    beyond."""
+    if abs(delta) <= law[2]:
+        return float(law[0])
+    return abs(adhesion_mu_and_slope(law, delta)[0])
+
+
 class AdhesionLaw:
     """``mu(delta)``: Johnson-Vermeulen micro-slip + Polach-type fall to dynamic friction.
 
-    The class holds the validated parameters; :meth:`set_levels` moves the friction levels
-    (the virtual rail's available adhesion, :mod:`rollerrig.hil_blocks.rail_adhesion`), the shape
-    (``delta_peak``, ``delta_decay``) stays.
+    The class holds the validated parameters in :attr:`params` (``[mu_static, mu_dynamic,
+    delta_peak, delta_decay]``, the array :func:`adhesion_mu_and_slope` takes);
+    :meth:`set_levels` moves the friction levels (the virtual rail's available adhesion,
+    :mod:`rollerrig.hil_blocks.rail_adhesion`), the shape (``delta_peak``, ``delta_decay``) stays.
     """
 
     def __init__(self, config: AdhesionConfig) -> None:
         self.config = config
-        self._mu_s = config.mu_static
-        self._mu_d = config.mu_dynamic
-        self._d_peak = config.delta_peak
-        self._d_decay = config.delta_decay
+        self.params = np.array([config.mu_static, config.mu_dynamic, config.delta_peak, config.delta_decay])
 
     relative_sliding = staticmethod(relative_sliding)
 
     @property
     def levels(self) -> tuple[float, float]:
         """The current ``(mu_static, mu_dynamic)``."""
-        return self._mu_s, self._mu_d
+        return float(self.params[0]), float(self.params[1])
 
     def set_levels(self, mu_static: float, mu_dynamic: float) -> None:
         """Static (peak) and dynamic friction from now on (``0 < mu_dynamic <= mu_static``)."""
@@ -111,16 +138,14 @@ class AdhesionLaw:
             raise ValueError(
                 f"AdhesionLaw.set_levels: need 0 < mu_dynamic <= mu_static, got {mu_dynamic!r}, {mu_static!r}"
             )
-        self._mu_s = mu_static
-        self._mu_d = mu_dynamic
+        self.params[0] = mu_static
+        self.params[1] = mu_dynamic
 
     def envelope(self, delta: float) -> float:
         """The largest ``|mu|`` the contact can carry at relative sliding ``delta``: the peak
         ``mu_static`` in micro-slip (``|delta| <= delta_peak``), ``|mu(delta)|`` beyond (the
         falling branch); continuous and non-increasing in ``|delta|``."""
-        if abs(delta) <= self._d_peak:
-            return self._mu_s
-        return abs(self.mu_and_slope(delta)[0])
+        return adhesion_envelope(self.params, delta)
 
     def mu(self, delta: float) -> float:
         """Adhesion coefficient at relative sliding ``delta`` (odd function of ``delta``)."""
@@ -128,17 +153,8 @@ class AdhesionLaw:
 
     def mu_and_slope(self, delta: float) -> tuple[float, float]:
         """``mu(delta)`` and ``d mu / d delta`` (the slope is even in ``delta``)."""
-        d = abs(delta)
-        if d <= self._d_peak:
-            v = 1.0 - d / self._d_peak
-            m = self._mu_s * (1.0 - v * v * v)
-            slope = 3.0 * self._mu_s * v * v / self._d_peak
-        else:
-            e = (self._mu_s - self._mu_d) * math.exp(-(d - self._d_peak) / self._d_decay)
-            m = self._mu_d + e
-            slope = -e / self._d_decay
-        return (m if delta >= 0.0 else -m), slope
+        return adhesion_mu_and_slope(self.params, delta)
 
     def slope_at_zero(self) -> float:
         """``d mu / d delta`` at ``delta = 0``: ``3 mu_static / delta_peak`` (micro-slip stiffness)."""
-        return 3.0 * self._mu_s / self._d_peak
+        return 3.0 * float(self.params[0]) / float(self.params[2])

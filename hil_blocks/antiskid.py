@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from rollerrig.hil_blocks.block import require_positive
@@ -83,6 +84,40 @@ class AntiSkidOutput:
     torque_limit_full: float  # current limit L [N m] (inf = no limitation)
 
 
+def antiskid_step(
+    params: np.ndarray,
+    state: np.ndarray,
+    demand_full: float,
+    omega: float,
+    omega_dot: float,
+    velocity: float,
+    acceleration: float,
+) -> tuple[float, int, float, float, float]:
+    """One step of the anti-skid (module docstring) on plain floats and arrays: ``params = [r,
+    dt, speed_threshold, speed_release, acceleration_threshold, acceleration_release,
+    rate_down, rate_up, torque_max]`` (:attr:`AntiSkid.params`), ``state = [sliding, L]``
+    (updated in place). Returns the fields of :class:`AntiSkidOutput`. The one copy of the
+    maths: the class and the compiled tick (:mod:`rollerrig.compiled_tick`) call it."""
+    r = float(params[0])
+    e_v = omega * r - velocity
+    e_a = omega_dot * r - acceleration
+    if state[0] != 0.0:
+        sliding = 0 if (e_v < params[3] and e_a < params[5]) else 1
+    else:
+        sliding = 1 if (e_v > params[2] or e_a > params[4]) else 0
+    state[0] = sliding
+    limit = float(state[1])
+    if demand_full <= 0.0:
+        return demand_full, sliding, e_v, e_a, limit
+    applied = min(demand_full, limit)
+    torque_max = float(params[8])
+    if sliding:
+        state[1] = max(0.0, applied - float(params[6]) * float(params[1]))
+    elif limit < torque_max:
+        state[1] = min(torque_max, limit + float(params[7]) * float(params[1]))
+    return applied, sliding, e_v, e_a, limit
+
+
 class AntiSkid:
     """Speed/acceleration OR logic with hysteresis and a rate-limited torque limit."""
 
@@ -91,11 +126,27 @@ class AntiSkid:
         self.config = config
         self.radius = wheel_radius
         self.dt = dt
+        c = config
+        self.params = np.array(
+            [
+                wheel_radius,
+                dt,
+                c.speed_threshold,
+                c.speed_release,
+                c.acceleration_threshold,
+                c.acceleration_release,
+                c.rate_down,
+                c.rate_up,
+                c.torque_max,
+            ]
+        )
+        """The parameters of :func:`antiskid_step`."""
+        self.state = np.zeros(2)
+        """``[sliding, L]``: the adhesion state (0 or 1) and the torque limit [N m]."""
         self.reset()
 
     def reset(self) -> None:
-        self._sliding = 0
-        self._limit = math.inf
+        self.state[:] = (0.0, math.inf)
 
     def step(self, u: AntiSkidInput) -> AntiSkidOutput:
         """Modulated torque from the demand ``C`` [N m] and the virtual wheelset/train motion."""
@@ -107,20 +158,4 @@ class AntiSkid:
     ) -> tuple[float, int, float, float, float]:
         """:meth:`step` on plain floats: the fields of :class:`AntiSkidOutput` in order,
         ``(torque_full, sliding, speed_error, acceleration_error, torque_limit_full)``."""
-        c = self.config
-        e_v = omega * self.radius - velocity
-        e_a = omega_dot * self.radius - acceleration
-        if self._sliding:
-            sliding = 0 if (e_v < c.speed_release and e_a < c.acceleration_release) else 1
-        else:
-            sliding = 1 if (e_v > c.speed_threshold or e_a > c.acceleration_threshold) else 0
-        self._sliding = sliding
-        limit = self._limit
-        if demand_full <= 0.0:
-            return demand_full, sliding, e_v, e_a, limit
-        applied = min(demand_full, limit)
-        if sliding:
-            self._limit = max(0.0, applied - c.rate_down * self.dt)
-        elif limit < c.torque_max:
-            self._limit = min(c.torque_max, limit + c.rate_up * self.dt)
-        return applied, sliding, e_v, e_a, limit
+        return antiskid_step(self.params, self.state, demand_full, omega, omega_dot, velocity, acceleration)

@@ -59,6 +59,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field
 
 from rollerrig.hil_blocks.block import require_positive
@@ -101,6 +102,48 @@ class ControllerOutput:
     saturated: bool  # a torque or speed limit was active
 
 
+def controller_linear_term(
+    params: np.ndarray, motor_torque_full: float, tangential_force_full: float
+) -> float:
+    """``u_cont = R/r (C_s (1 - J_B phi_T / J) + J_B / J T_sim r)`` [N m, scaled] from ``C`` (full
+    scale, divided by phi_T here) and ``T_sim``; ``params`` as in :func:`controller_step`."""
+    c_scaled = motor_torque_full / float(params[0])
+    return float(params[1]) * (
+        c_scaled * float(params[2]) + float(params[3]) * tangential_force_full * float(params[4])
+    )
+
+
+def controller_step(
+    params: np.ndarray,
+    motor_torque_full: float,
+    tangential_force_full: float,
+    omega_ws: float,
+    omega_hat: float,
+    omega_roller: float,
+) -> tuple[float, float, float, float, bool]:
+    """The controller (module docstring) on plain floats: ``params = [phi_T, R/r, 1 - J_B phi_T
+    / J, J_B / J, r, k, eps, u_max, omega_max]`` (:attr:`Controller.params`). Returns the fields
+    of :class:`ControllerOutput`. The one copy of the maths: the class and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) call it."""
+    u_cont = controller_linear_term(params, motor_torque_full, tangential_force_full)
+    error = omega_ws - omega_hat
+    boundary_layer = float(params[6])
+    if boundary_layer > 0.0:
+        s = max(-1.0, min(1.0, error / boundary_layer))
+    else:
+        s = float((error > 0.0) - (error < 0.0))
+    u_disc = -float(params[5]) * s
+    torque = u_cont + u_disc
+    lim = float(params[7])
+    u_lim = max(-lim, min(lim, torque))
+    omega_max = float(params[8])
+    if omega_roller <= -omega_max:  # forward, at the limit: no accelerating (u < 0)
+        u_lim = max(u_lim, 0.0)
+    elif omega_roller >= omega_max:
+        u_lim = min(u_lim, 0.0)
+    return u_lim, u_cont, u_disc, error, u_lim != torque
+
+
 class Controller:
     """Sliding-mode roller controller for one wheelset-roller pair."""
 
@@ -132,16 +175,27 @@ class Controller:
         self.omega_max = rig.limits.roller_speed
         self._ratio = self.J_B_scaled / self.J_full
         self._c_gain = 1.0 - self._ratio * self.phi_T  # 1 - J_B phi_T / J
+        self.params = np.array(
+            [
+                self.phi_T,
+                self.radius_ratio,
+                self._c_gain,
+                self._ratio,
+                self.wheel_radius_full,
+                config.sliding_gain_scaled,
+                config.boundary_layer,
+                self.torque_limit_scaled,
+                self.omega_max,
+            ]
+        )
+        """The parameters of :func:`controller_step`."""
 
     def reset(self) -> None:
         """Stateless."""
 
     def linear_term(self, motor_torque_full: float, tangential_force_full: float) -> float:
         """``u_cont`` [N m, scaled] from ``C`` (full scale, divided by phi_T here) and ``T_sim``."""
-        c_scaled = motor_torque_full / self.phi_T
-        return self.radius_ratio * (
-            c_scaled * self._c_gain + self._ratio * tangential_force_full * self.wheel_radius_full
-        )
+        return controller_linear_term(self.params, motor_torque_full, tangential_force_full)
 
     def step(self, u: ControllerInput) -> ControllerOutput:
         """Roller torque from the motor torque and ``T_sim`` (full scale), the reference and
@@ -162,19 +216,6 @@ class Controller:
         """:meth:`step` on plain floats: the fields of :class:`ControllerOutput` in order,
         ``(roller_torque_scaled, linear_term_scaled, switching_term_scaled, speed_error,
         saturated)``."""
-        cfg = self.config
-        u_cont = self.linear_term(motor_torque_full, tangential_force_full)
-        error = omega_ws - omega_hat
-        if cfg.boundary_layer > 0.0:
-            s = max(-1.0, min(1.0, error / cfg.boundary_layer))
-        else:
-            s = (error > 0.0) - (error < 0.0)
-        u_disc = -cfg.sliding_gain_scaled * s
-        torque = u_cont + u_disc
-        lim = self.torque_limit_scaled
-        u_lim = max(-lim, min(lim, torque))
-        if omega_roller <= -self.omega_max:  # forward, at the limit: no accelerating (u < 0)
-            u_lim = max(u_lim, 0.0)
-        elif omega_roller >= self.omega_max:
-            u_lim = min(u_lim, 0.0)
-        return u_lim, u_cont, u_disc, error, u_lim != torque
+        return controller_step(
+            self.params, motor_torque_full, tangential_force_full, omega_ws, omega_hat, omega_roller
+        )

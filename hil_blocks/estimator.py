@@ -119,6 +119,33 @@ def differentiator_coefficients(config: EstimatorConfig, dt: float) -> tuple[np.
     return b, a
 
 
+def estimator_measure(
+    params: np.ndarray, state: np.ndarray, roller_speed: float, support_force_scaled: float
+) -> tuple[float, float, float, float]:
+    """The estimator's sensor side on plain floats and arrays: ``(w_hat, dw_hat, T_hat r,
+    T_hat)`` [rad/s, rad/s^2, N m, N; full scale] from the measured roller speed and scaled
+    support force (module docstring); one DF2T step of the differentiator, which starts in
+    steady state at the first ``w_hat``. ``params = [kappa, phi_F, r, b0, b1, b2, a1, a2, zi0,
+    zi1]`` (:attr:`TorqueEstimator.params`), ``state = [z0, z1, started]`` (updated in place).
+    The one copy of the maths: the class and the compiled tick (:mod:`rollerrig.compiled_tick`)
+    call it and :func:`estimator_torque`."""
+    w_hat = -float(params[0]) * roller_speed
+    if state[2] == 0.0:
+        state[0] = float(params[8]) * w_hat
+        state[1] = float(params[9]) * w_hat
+        state[2] = 1.0
+    y = float(params[3]) * w_hat + float(state[0])
+    state[0] = float(params[4]) * w_hat - float(params[6]) * y + float(state[1])
+    state[1] = float(params[5]) * w_hat - float(params[7]) * y
+    t_hat_full = support_force_scaled * float(params[1])
+    return w_hat, y, t_hat_full, t_hat_full * float(params[2])
+
+
+def estimator_torque(tangential_torque_full: float, inertia_full: float, dw_hat: float) -> float:
+    """``C~ = T_hat r + J_w dw_hat`` [N m, full scale]."""
+    return tangential_torque_full + inertia_full * dw_hat
+
+
 class TorqueEstimator:
     """``w_hat = -kappa w_rm``, ``dw_hat`` filtered, ``C~ = T_hat r + J_w dw_hat`` (paper 3.4).
 
@@ -155,23 +182,21 @@ class TorqueEstimator:
         self.wheel_radius_full = wheel_radius_full
         self.wheelset_inertia_full = wheelset_inertia_full
         self.radius_ratio = radius_ratio
-        self._force_scale = scaling.force
         b, a = differentiator_coefficients(config, dt)
-        self._b = tuple(float(v) for v in b)
-        self._a = tuple(float(v) for v in a)
-        self._zi_unit = tuple(float(v) for v in signal.lfilter_zi(b, a))
+        zi = signal.lfilter_zi(b, a)
+        self.params = np.array([radius_ratio, scaling.force, wheel_radius_full, *b, *a[1:], *zi])
+        """``[kappa, phi_F, r, b0, b1, b2, a1, a2, zi0, zi1]`` (:func:`estimator_measure`)."""
+        self.state = np.zeros(3)
+        """``[z0, z1, started]``: the differentiator's DF2T state, 1 once it has started."""
         self.identifier = (
             InertiaIdentifier(config.inertia_identifier, dt, wheelset_inertia_full)
             if config.inertia == "identified"
             else None
         )
-        self._z = [0.0, 0.0]
-        self._started = False
 
     def reset(self) -> None:
         """Forget the derivative state; the next step starts at rest (dw_hat = 0)."""
-        self._z = [0.0, 0.0]
-        self._started = False
+        self.state[:] = 0.0
         if self.identifier is not None:
             self.identifier.reset()
 
@@ -179,19 +204,6 @@ class TorqueEstimator:
     def inertia_full(self) -> float:
         """The ``J_w`` [kg m^2, full scale] of the next estimate (nominal or identified)."""
         return self.wheelset_inertia_full if self.identifier is None else self.identifier.inertia_full
-
-    def _derivative(self, w: float) -> float:
-        """One DF2T step of the differentiator; the first step starts in steady state at ``w``."""
-        b0, b1, b2 = self._b
-        _, a1, a2 = self._a
-        z = self._z
-        if not self._started:
-            z[0], z[1] = (v * w for v in self._zi_unit)
-            self._started = True
-        y = b0 * w + z[0]
-        z[0] = b1 * w - a1 * y + z[1]
-        z[1] = b2 * w - a2 * y
-        return y
 
     def step(self, u: EstimatorInput) -> EstimatorOutput:
         """One tick from the measured roller speed [rad/s] and scaled support force [N]."""
@@ -209,13 +221,11 @@ class TorqueEstimator:
         w_rm, force = roller_speed, support_force_scaled
         if not (math.isfinite(w_rm) and math.isfinite(force)):
             raise ValueError(f"TorqueEstimator.step: non-finite input w_rm={w_rm!r}, T_mis={force!r}")
-        w_hat = -self.radius_ratio * w_rm
-        dw_hat = self._derivative(w_hat)
-        t_hat_full = force * self._force_scale
-        tangential_torque_full = t_hat_full * self.wheel_radius_full
+        w_hat, dw_hat, t_hat_full, tangential_torque_full = estimator_measure(
+            self.params, self.state, w_rm, force
+        )
         if self.identifier is None:
             inertia = self.wheelset_inertia_full
         else:
             inertia = self.identifier.step_values(reference_torque_full, tangential_torque_full, dw_hat)
-        torque_full = tangential_torque_full + inertia * dw_hat
-        return w_hat, dw_hat, torque_full, t_hat_full
+        return w_hat, dw_hat, estimator_torque(tangential_torque_full, inertia, dw_hat), t_hat_full

@@ -218,6 +218,63 @@ class DisturbanceFilter(ABC):
         return [FilterOutput(*v) for v in values]
 
 
+def sos_bank_tick(
+    b0: np.ndarray,
+    b1: np.ndarray,
+    b2: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    z1: np.ndarray,
+    z2: np.ndarray,
+    v: np.ndarray,
+    tmp: np.ndarray,
+) -> None:
+    """One tick of a bank of biquad cascades in direct form II transposed, every column at once:
+    ``v[0]`` holds the inputs, ``v[s + 1]`` receives the output of section ``s`` (so ``v[-1]`` the
+    bank's outputs); coefficients and states ``(n_sections, n_columns)``, ``tmp`` scratch of
+    that shape. Per section: ``y = b0 x + z1``, ``z1 <- b1 x - a1 y + z2``, ``z2 <- b2 x - a2 y``
+    (``scipy.signal.sosfilt``'s recursion). The one copy of the maths: :class:`_SosBank` and the
+    compiled tick (:mod:`rollerrig.compiled_tick`) call it."""
+    n_sections = b0.shape[0]
+    for s in range(n_sections):
+        y = v[s + 1]
+        np.multiply(b0[s], v[s], y)
+        y += z1[s]
+    x_in, y_out = v[:n_sections], v[1:]
+    np.multiply(b1, x_in, z1)
+    np.multiply(a1, y_out, tmp)
+    z1 -= tmp
+    z1 += z2
+    np.multiply(b2, x_in, z2)
+    np.multiply(a2, y_out, tmp)
+    z2 -= tmp
+
+
+def select_band(edges: Sequence[float], omega: float) -> int:
+    """Band index holding ``|omega|`` [rad/s] of the sub-bands between consecutive ``edges``
+    (``edges[i] <= |omega| < edges[i + 1]``, the last band also ``|omega| == edges[-1]``), or
+    ``NO_BAND`` outside."""
+    w = abs(omega)
+    n_edges = len(edges)
+    i = bisect.bisect_right(edges, w) - 1
+    if w == edges[n_edges - 1]:
+        return i - 1
+    return i if 0 <= i < n_edges - 1 else NO_BAND
+
+
+def bank_channel(
+    edges: Sequence[float], outputs: np.ndarray, first: int, enabled: bool, torque: float, omega: float
+) -> tuple[float, float, int]:
+    """``(C_hat, C_Df, band)`` of one channel of the bank: the output of the band holding
+    ``omega`` (``outputs[first + band]``, ``first`` the channel's first column) is subtracted
+    from ``torque`` while ``enabled``; nothing outside the bands or when off."""
+    if not enabled:
+        return torque, 0.0, NO_BAND
+    band = select_band(edges, omega)
+    disturbance = float(outputs[first + band]) if band != NO_BAND else 0.0
+    return torque - disturbance, disturbance, band
+
+
 class _SosBank:
     """All biquads of all bands of ``channels`` independent channels in direct form II
     transposed, one vectorised update per tick.
@@ -241,13 +298,9 @@ class _SosBank:
         # signal through the cascade: row 0 the input, row s + 1 the output of section s, so that
         # the section inputs are rows [0, S) and the section outputs rows [1, S] (views, no copy)
         self._v = np.zeros((self.n_sections + 1, self.n_columns))
-        self._x_in, self._y_out, self._output = self._v[:-1], self._v[1:], self._v[-1]
+        self._output = self._v[-1]
         # row 0 as (n_bands, channels), a view: assigning one value per channel fills every band
         self._input_by_band = self._v[0].reshape(channels, -1).T
-        # per section (b0, its input row, its output row, its z1 row): views made once, not per tick
-        self._sections = [
-            (self.b0[s], self._v[s], self._v[s + 1], self.z1[s]) for s in range(self.n_sections)
-        ]
         self._tmp = np.zeros_like(self.b0)
 
     def reset(self) -> None:
@@ -260,21 +313,11 @@ class _SosBank:
 
         Per section: ``y = b0 x + z1``, ``z1 <- b1 x - a1 y + z2``, ``z2 <- b2 x - a2 y``.
         """
-        x_in, y_out, z1, z2, tmp = self._x_in, self._y_out, self.z1, self.z2, self._tmp
         if isinstance(u, (list, tuple)):
             self._input_by_band[:] = u
         else:
             self._v[0] = u
-        for b0, x, y, z1_row in self._sections:
-            np.multiply(b0, x, out=y)
-            y += z1_row
-        np.multiply(self.b1, x_in, out=z1)
-        np.multiply(self.a1, y_out, out=tmp)
-        z1 -= tmp
-        z1 += z2
-        np.multiply(self.b2, x_in, out=z2)
-        np.multiply(self.a2, y_out, out=tmp)
-        z2 -= tmp
+        sos_bank_tick(self.b0, self.b1, self.b2, self.a1, self.a2, self.z1, self.z2, self._v, self._tmp)
         return self._output
 
 
@@ -490,11 +533,7 @@ class MultiStateFilter(DisturbanceFilter):
     # ---------------------------------------------------------------- runtime
     def select_band(self, omega: float) -> int:
         """Band index holding ``|omega|`` [rad/s], or ``NO_BAND`` outside [omega_min, omega_max]."""
-        w, edges = abs(omega), self._edges
-        i = bisect.bisect_right(edges, w) - 1
-        if w == edges[-1]:
-            return i - 1
-        return i if 0 <= i < len(edges) - 1 else NO_BAND
+        return select_band(self._edges, omega)
 
     def reset(self) -> None:
         """Zero the state of every band-pass."""
@@ -515,12 +554,8 @@ class MultiStateFilter(DisturbanceFilter):
                     f"MultiStateFilter.step: non-finite input torque_estimate={torque!r}, omega={omega!r}"
                 )
         outputs = self._bank.tick(torques_full if self.channels > 1 else torques_full[0])
-        if not self.enabled:
-            return [(c, 0.0, NO_BAND, math.nan, math.nan) for c in torques_full]
-        out = []
-        select_band, output_of, nan = self.select_band, outputs.item, math.nan
-        for first, torque, omega in zip(self._first_columns, torques_full, omegas, strict=True):
-            band = select_band(omega)
-            disturbance = output_of(first + band) if band != NO_BAND else 0.0
-            out.append((torque - disturbance, disturbance, band, nan, nan))
-        return out
+        edges, enabled, nan = self._edges, self.enabled, math.nan
+        return [
+            (*bank_channel(edges, outputs, first, enabled, torque, omega), nan, nan)
+            for first, torque, omega in zip(self._first_columns, torques_full, omegas, strict=True)
+        ]

@@ -143,6 +143,73 @@ class SynchronousCancellerConfig(StrictModel):
     )
 
 
+def canceller_channel(
+    params: np.ndarray,
+    rotors: np.ndarray,
+    x: np.ndarray,
+    rate: np.ndarray,
+    torque: float,
+    omega: float,
+    theta: float,
+    reference: float,
+) -> tuple[float, float, float, float]:
+    """One tick of one channel of the canceller (module docstring) on plain floats and arrays:
+    ``params = [harmonics, alpha, beta, 1 / w_ref^2, use_reference, enabled]``
+    (:attr:`SynchronousCanceller.params`, ``alpha``, ``beta`` the gains on the raw regressor),
+    ``rotors`` the channel's ``(angle multiplier of theta, speed / w_hat)`` per rotor (one or
+    two rows), ``x`` the phasors ``(a_h, b_h)`` per harmonic, rotor after rotor, and ``rate``
+    their change per tick (both updated in place). Returns ``(C_hat, C_Df, amplitude,
+    phase)``. The one copy of the maths: the class and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) call it."""
+    harmonics, alpha, beta, inv_w2 = int(params[0]), float(params[1]), float(params[2]), float(params[3])
+    half_gain = 0.5 * harmonics * alpha
+    n_rotors = rotors.shape[0]
+    s = omega * omega * inv_w2
+    residual = torque - reference if params[4] != 0.0 else torque
+    if harmonics == 1 and n_rotors == 1:  # the default, written out: half the cost
+        c, d = math.cos(theta), math.sin(theta)
+        x0, x1, u0, u1 = float(x[0]), float(x[1]), float(rate[0]), float(rate[1])
+        prediction = s * (c * x0 + d * x1)
+        g = (residual - prediction) * s / (s * s + LOW_SPEED_SCALE)
+        x0 += u0 + alpha * g * c
+        x1 += u1 + alpha * g * d
+        x[0], x[1] = x0, x1
+        rate[0], rate[1] = u0 + beta * g * c, u1 + beta * g * d
+        estimate = prediction + half_gain * g * s  # half of this tick's update (Tustin)
+        first_a, first_b = s * x0, s * x1
+    else:
+        total = 0.0
+        prediction = 0.0
+        for j in range(n_rotors):  # the prediction from the phasors before this tick's update
+            s_j = s * float(rotors[j, 1]) * float(rotors[j, 1])
+            total += s_j * s_j
+            a = float(rotors[j, 0]) * theta
+            for h in range(1, harmonics + 1):
+                i = 2 * harmonics * j + 2 * (h - 1)
+                prediction += s_j * (math.cos(h * a) * float(x[i]) + math.sin(h * a) * float(x[i + 1]))
+        g = (residual - prediction) / (total + LOW_SPEED_SCALE)
+        for j in range(n_rotors):
+            s_j = s * float(rotors[j, 1]) * float(rotors[j, 1])
+            a = float(rotors[j, 0]) * theta
+            for h in range(1, harmonics + 1):
+                i = 2 * harmonics * j + 2 * (h - 1)
+                c, d = math.cos(h * a), math.sin(h * a)
+                x[i] += rate[i] + alpha * g * s_j * c
+                x[i + 1] += rate[i + 1] + alpha * g * s_j * d
+                rate[i] += beta * g * s_j * c
+                rate[i + 1] += beta * g * s_j * d
+        estimate = prediction + half_gain * g * total
+        first_a, first_b = 0.0, 0.0
+        for j in range(n_rotors):
+            s_j, base = s * float(rotors[j, 1]) * float(rotors[j, 1]), 2 * harmonics * j
+            first_a, first_b = first_a + s_j * float(x[base]), first_b + s_j * float(x[base + 1])
+    amplitude = math.hypot(first_a, first_b)
+    phase = math.atan2(first_a, first_b)  # a cos + b sin = amplitude sin(theta + phase)
+    if params[5] != 0.0:
+        return torque - estimate, estimate, amplitude, phase
+    return torque, 0.0, amplitude, phase
+
+
 class SynchronousCanceller(DisturbanceFilter):
     """Alpha-beta harmonic tracker of the imbalance disturbance for ``channels`` wheelsets (see
     the module docstring). Same contract as :class:`rollerrig.hil_blocks.multistate_filter.MultiStateFilter`:
@@ -178,12 +245,12 @@ class SynchronousCanceller(DisturbanceFilter):
             )
         # per channel, per rotor: (angle multiplier of theta, speed of the rotor / w_hat)
         self._rotors = [
-            ((1.0, 1.0),) if abs(k - 1.0) <= EQUAL_RADII else ((k, 1.0), (1.0, 1.0 / k)) for k in ratios
+            np.array([(1.0, 1.0)] if abs(k - 1.0) <= EQUAL_RADII else [(k, 1.0), (1.0, 1.0 / k)])
+            for k in ratios
         ]
         self.radius_ratios = ratios
         self.dt = dt
         self.channels = channels
-        self.enabled = cfg.enabled
         wn_dt = dt / cfg.tracking_time
         if cfg.tracking_order == 2:
             alpha = math.sqrt(2.0) * wn_dt
@@ -193,15 +260,28 @@ class SynchronousCanceller(DisturbanceFilter):
         # gains on the raw regressor: the averaged update is 2 (alpha, beta) / s^2 * (s^2 / 2)
         self._alpha, self._beta = 2.0 * alpha, 2.0 * beta
         self._inv_w2 = 1.0 / cfg.omega_ref**2
-        self._use_reference = cfg.reference == "commanded"
+        use_reference = cfg.reference == "commanded"
+        self.params = np.array([cfg.harmonics, self._alpha, self._beta, self._inv_w2, use_reference, 1.0])
+        """The parameters of :func:`canceller_channel` (the last, ``enabled``, follows
+        :meth:`set_enabled`)."""
+        self.enabled = cfg.enabled
         self.reset()
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the estimate is subtracted (True) or ``C~`` passes through (False)."""
+        return bool(self.params[5])
+
+    @enabled.setter
+    def enabled(self, enabled: bool) -> None:
+        self.params[5] = float(enabled)
 
     def reset(self) -> None:
         """Phasors and their rates back to zero."""
         n = 2 * self.config.harmonics
         # (a_h, b_h) per harmonic, rotor after rotor; their change per tick
-        self._x = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
-        self._u = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
+        self._x = [np.zeros(n * len(rotors)) for rotors in self._rotors]
+        self._u = [np.zeros(n * len(rotors)) for rotors in self._rotors]
 
     def step_values(
         self,
@@ -215,8 +295,7 @@ class SynchronousCanceller(DisturbanceFilter):
         ``(torque_filtered, disturbance, band, amplitude, phase)``; the estimate is subtracted
         while :attr:`enabled` and keeps tracking either way."""
         self._check_channels(torques_full)
-        harmonics, alpha, beta = self.config.harmonics, self._alpha, self._beta
-        half_gain, inv_w2, enabled = 0.5 * harmonics * alpha, self._inv_w2, self.enabled
+        params = self.params
         out = []
         signals = zip(torques_full, omegas, roller_angles, reference_torques_full, strict=True)
         for (torque, omega, theta, reference), x, rate, rotors in zip(
@@ -227,48 +306,10 @@ class SynchronousCanceller(DisturbanceFilter):
                     f"SynchronousCanceller.step: non-finite input torque_estimate={torque!r}, "
                     f"omega={omega!r}, roller_angle={theta!r}"
                 )
-            s = omega * omega * inv_w2
-            residual = torque - reference if self._use_reference else torque
-            if harmonics == 1 and len(rotors) == 1:  # the default, written out: half the cost
-                c, d = math.cos(theta), math.sin(theta)
-                prediction = s * (c * x[0] + d * x[1])
-                g = (residual - prediction) * s / (s * s + LOW_SPEED_SCALE)
-                x[0] += rate[0] + alpha * g * c
-                x[1] += rate[1] + alpha * g * d
-                rate[0] += beta * g * c
-                rate[1] += beta * g * d
-                estimate = prediction + half_gain * g * s  # half of this tick's update (Tustin)
-                first = (s * x[0], s * x[1])
-            else:
-                terms = []  # (index of a_h, s_j, cos, sin) per rotor and harmonic
-                total = 0.0
-                for j, (angle_factor, speed_factor) in enumerate(rotors):
-                    s_j = s * speed_factor * speed_factor
-                    total += s_j * s_j
-                    a = angle_factor * theta
-                    base = 2 * harmonics * j
-                    terms += [
-                        (base + 2 * (h - 1), s_j, math.cos(h * a), math.sin(h * a))
-                        for h in range(1, harmonics + 1)
-                    ]
-                prediction = sum(s_j * (c * x[i] + d * x[i + 1]) for i, s_j, c, d in terms)
-                g = (residual - prediction) / (total + LOW_SPEED_SCALE)
-                for i, s_j, c, d in terms:
-                    x[i] += rate[i] + alpha * g * s_j * c
-                    x[i + 1] += rate[i + 1] + alpha * g * s_j * d
-                    rate[i] += beta * g * s_j * c
-                    rate[i + 1] += beta * g * s_j * d
-                estimate = prediction + half_gain * g * total
-                first = (0.0, 0.0)
-                for j, (_, speed_factor) in enumerate(rotors):
-                    s_j, base = s * speed_factor * speed_factor, 2 * harmonics * j
-                    first = (first[0] + s_j * x[base], first[1] + s_j * x[base + 1])
-            amplitude = math.hypot(*first)
-            phase = math.atan2(*first)  # a cos + b sin = amplitude sin(theta + phase)
-            if enabled:
-                out.append((torque - estimate, estimate, NO_BAND, amplitude, phase))
-            else:
-                out.append((torque, 0.0, NO_BAND, amplitude, phase))
+            filtered, estimate, amplitude, phase = canceller_channel(
+                params, rotors, x, rate, torque, omega, theta, reference
+            )
+            out.append((filtered, estimate, NO_BAND, amplitude, phase))
         return out
 
     def uncommanded_transfer(

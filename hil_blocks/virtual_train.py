@@ -81,6 +81,16 @@ _WHEELSETS = (3, 4, 5, 6)
 _BOGIE_OF_WHEELSET = (_BOGIE1, _BOGIE1, _BOGIE2, _BOGIE2)
 
 
+def davis_force(resistance: np.ndarray, velocity: float) -> float:
+    """``R(v) = (A + B v + C v^2) min(1, v / v_stop)`` [N] (>= 0, opposing the motion; 0 at
+    standstill and when disabled); ``resistance = [enabled, A, B, C, v_stop]``
+    (:meth:`DavisConfig.params`)."""
+    if resistance[0] == 0.0 or velocity <= 0.0:
+        return 0.0
+    a, b, c, v_stop = float(resistance[1]), float(resistance[2]), float(resistance[3]), float(resistance[4])
+    return (a + velocity * (b + c * velocity)) * min(1.0, velocity / v_stop)
+
+
 class DavisConfig(StrictModel):
     """Running resistance ``A + B v + C v^2`` of the vehicle [N, N s/m, N s^2/m^2] (module
     docstring for the source); ``enabled = false`` removes it."""
@@ -91,11 +101,13 @@ class DavisConfig(StrictModel):
     c: Annotated[float, Field(ge=0.0)] = 0.81
     v_stop: Annotated[float, Field(gt=0.0)] = 0.01
 
+    def params(self) -> np.ndarray:
+        """``[enabled, A, B, C, v_stop]``, the array :func:`davis_force` takes."""
+        return np.array([float(self.enabled), self.a, self.b, self.c, self.v_stop])
+
     def force(self, velocity: float) -> float:
         """``R(v)`` [N] (>= 0, opposing the motion; 0 at standstill and when disabled)."""
-        if not self.enabled or velocity <= 0.0:
-            return 0.0
-        return (self.a + velocity * (self.b + self.c * velocity)) * min(1.0, velocity / self.v_stop)
+        return davis_force(self.params(), velocity)
 
 
 class VirtualTrainConfig(StrictModel):
@@ -125,6 +137,32 @@ class VirtualTrainOutput:
     wheelset_velocities: tuple[float, float, float, float]  # x_wi' [m/s]
     wheelset_accelerations: tuple[float, float, float, float]  # x_wi'' [m/s^2]
     external_force: float  # -R(x_c') - m g grade / sqrt(1 + grade^2) [N], full scale
+
+
+def train_step(
+    tick_matrix: np.ndarray,
+    zf: np.ndarray,
+    outputs: np.ndarray,
+    params: np.ndarray,
+    tangential_forces_full: np.ndarray,
+    grade: float,
+) -> float:
+    """One step of the train (module docstring) on arrays: ``zf = [z; T; a_ext; 1]`` (the state
+    ``z = [q, q']``, updated in place), ``outputs`` receives ``[y; z_next]`` of
+    ``tick_matrix @ zf`` (``y``: ``x_c, x_c', x_c'', N_1..4, x_w'_1..4, x_w''_1..4``), ``params =
+    [n, m_total, g, enabled, A, B, C, v_stop]`` (:attr:`VirtualTrain.params`, the last five the
+    running resistance, :func:`davis_force`). Returns the external force [N]. The one copy of
+    the maths: :meth:`VirtualTrain.step_values` and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) call it."""
+    n = int(params[0])
+    mass, g = float(params[1]), float(params[2])
+    zf[2 * n : 2 * n + N_WHEELSETS] = tangential_forces_full
+    speed = float(zf[n + _CARBODY])
+    external = -davis_force(params[3:], speed) - mass * g * grade / math.sqrt(1.0 + grade * grade)
+    zf[2 * n + N_WHEELSETS] = external / mass
+    np.dot(tick_matrix, zf, outputs)
+    zf[: 2 * n] = outputs[outputs.shape[0] - 2 * n :]
+    return external
 
 
 def total_mass(vehicle: VehicleConfig) -> float:
@@ -187,7 +225,6 @@ class VirtualTrain:
         h_w, h_s = vehicle.wheelset.cg_height, geo.secondary_attachment_height
         L, a = geo.bogie_centre_distance, 0.5 * geo.bogie_wheelbase
         g = config.gravity
-        self._g = g
         G_acc = np.zeros((N_WHEELSETS, n))
         G_S = np.zeros((N_WHEELSETS, 2))
         n_static = np.full(N_WHEELSETS, 0.25 * self.total_mass * g)
@@ -227,12 +264,12 @@ class VirtualTrain:
         )
         self._n = n
         self._n_out = n_out
+        self.params = np.concatenate([[n, self.total_mass, g], config.resistance.params()])
+        """The parameters of :func:`train_step`."""
         self._zf = np.zeros(2 * n + n_in + 1)
         self._buf = np.zeros(n_out + 2 * n)
-        # views into [z; T; 1] and [y; z_next], made once
-        self._z, self._forces = self._zf[: 2 * n], self._zf[2 * n : 2 * n + N_WHEELSETS]
-        self._external = self._zf[2 * n + N_WHEELSETS : 2 * n + n_in]  # a_ext
-        self._outputs, self._next_state = self._buf[:n_out], self._buf[n_out:]
+        # views of the state z in [z; T; a_ext; 1] and of the outputs y in [y; z_next], made once
+        self._z, self._outputs = self._zf[: 2 * n], self._buf[:n_out]
         self.reset()
 
     def reset(self) -> None:
@@ -277,13 +314,6 @@ class VirtualTrain:
         forces = tangential_forces_full
         if len(forces) != N_WHEELSETS:
             raise ValueError(f"VirtualTrain.step: expected 4 tangential forces, got {len(forces)}")
-        self._forces[:] = forces
-        speed = float(self._z[self._n + _CARBODY])
-        external = -self.config.resistance.force(speed) - self.total_mass * self._g * grade / math.sqrt(
-            1.0 + grade * grade
-        )
-        self._external[0] = external / self.total_mass
-        np.matmul(self._tick_matrix, self._zf, out=self._buf)
-        self._z[:] = self._next_state
+        external = train_step(self._tick_matrix, self._zf, self._buf, self.params, forces, grade)
         y = self._outputs.tolist()
         return y[0], y[1], y[2], y[3:7], y[7:11], y[11:15], external

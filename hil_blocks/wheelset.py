@@ -41,9 +41,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field
 
-from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, adhesion_mu_and_slope
 from rollerrig.hil_blocks.block import require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import VehicleConfig
@@ -78,6 +79,38 @@ class WheelsetOutput:
     mu: float  # adhesion coefficient mu(delta)
 
 
+def wheelset_step(
+    params: np.ndarray,
+    law: np.ndarray,
+    state: np.ndarray,
+    motor_torque_full: float,
+    velocity: float,
+    axle_load_full: float,
+) -> tuple[float, float, float, float, float]:
+    """One step of the wheelset block (module docstring) on plain floats and arrays:
+    ``params = [r, J, dt, omega_max]`` (:attr:`WheelsetBlock.params`), ``law`` the adhesion
+    law's :attr:`rollerrig.hil_blocks.adhesion.AdhesionLaw.params`, ``state = [w]`` (updated in
+    place). Returns ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``. The one
+    copy of the maths: :meth:`WheelsetBlock.step_values` and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) call it."""
+    omega, r, inertia, dt = float(state[0]), float(params[0]), float(params[1]), float(params[2])
+    # eq. (16) as rollerrig.hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
+    rolling = r * omega
+    speed = abs(velocity)
+    ref = max(abs(rolling), speed)
+    delta = 0.0 if ref == 0.0 else (rolling - velocity) / ref
+    mu, mu_slope = adhesion_mu_and_slope(law, delta)
+    force = mu * axle_load_full
+    omega_dot = (motor_torque_full - force * r) / inertia
+    step = dt * omega_dot
+    if ref > 0.0 and mu_slope > 0.0:
+        ddelta_domega = r / ref if speed >= abs(rolling) else speed * r / (ref * ref)
+        jac = -r * axle_load_full * mu_slope * ddelta_domega / inertia  # f'(w) < 0
+        step /= 1.0 - dt * jac
+    state[0] = min(float(params[3]), max(0.0, omega + step))
+    return omega, force, omega_dot, delta, mu
+
+
 class WheelsetBlock:
     """One wheelset of the virtual train: spin dynamics with the simplified adhesion law."""
 
@@ -94,11 +127,14 @@ class WheelsetBlock:
         self.law = AdhesionLaw(adhesion)
         self.radius = vehicle.wheelset.nominal_wheel_radius
         self.inertia = vehicle.wheelset.Iyy + config.extra_inertia
-        self._omega_max = config.omega_max
+        self.params = np.array([self.radius, self.inertia, dt, config.omega_max])
+        """``[r, J, dt, omega_max]`` (:func:`wheelset_step`)."""
+        self.state = np.zeros(1)
+        """``[w]``: the wheel speed [rad/s] of the next step."""
         self.reset()
 
     def reset(self) -> None:
-        self._omega = self.config.initial_omega
+        self.state[0] = self.config.initial_omega
 
     def set_adhesion(self, mu_static: float, mu_dynamic: float) -> None:
         """Friction levels of the rail under the wheelset from now on (the virtual rail's
@@ -115,19 +151,6 @@ class WheelsetBlock:
     ) -> tuple[float, float, float, float, float]:
         """:meth:`step` on plain floats: the fields of :class:`WheelsetOutput` in order,
         ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``."""
-        omega, r, inertia, dt = self._omega, self.radius, self.inertia, self.dt
-        # eq. (16) as rollerrig.hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
-        rolling = r * omega
-        speed = abs(velocity)
-        ref = max(abs(rolling), speed)
-        delta = 0.0 if ref == 0.0 else (rolling - velocity) / ref
-        mu, mu_slope = self.law.mu_and_slope(delta)
-        force = mu * axle_load_full
-        omega_dot = (motor_torque_full - force * r) / inertia
-        step = dt * omega_dot
-        if ref > 0.0 and mu_slope > 0.0:
-            ddelta_domega = r / ref if speed >= abs(rolling) else speed * r / (ref * ref)
-            jac = -r * axle_load_full * mu_slope * ddelta_domega / inertia  # f'(w) < 0
-            step /= 1.0 - dt * jac
-        self._omega = min(self._omega_max, max(0.0, omega + step))
-        return omega, force, omega_dot, delta, mu
+        return wheelset_step(
+            self.params, self.law.params, self.state, motor_torque_full, velocity, axle_load_full
+        )
