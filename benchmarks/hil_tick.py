@@ -1,7 +1,9 @@
 """Time of one HIL tick (the diagram's blocks for 4 wheelsets) and of the 2D simulation.
 
 Run: ``.venv/bin/python benchmarks/hil_tick.py``. Prints the wall time of one
-:meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick` in the anti-skid phase (filter on and off), its
+:meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick` in the anti-skid phase (filter on and off),
+interpreted and compiled (:class:`rollerrig.compiled_tick.CompiledTick`, the same blocks' plain
+functions in one numba kernel), its
 per-block costs (each block's ``step_values``, what the tick calls), one sample of the four 2D
 rigs, and the wall time per simulated second of the 2D backend (Scenario 1 and 2 set-up).
 """
@@ -13,6 +15,7 @@ import time
 
 from quick import add_quick_flag, apply_quick
 
+from rollerrig.compiled_tick import CompiledTick
 from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
 from rollerrig.rig_model.base.rig import load_rig
 from rollerrig.rig_model.base.vehicle import load_vehicle
@@ -43,10 +46,13 @@ def running(config: HilConfig) -> tuple[HilDiagram, VirtualRigSet]:
     return diagram, rigs
 
 
-def tick_us(config: HilConfig) -> float:
+def tick_us(config: HilConfig, compiled: bool = False) -> float:
+    """Time of one tick [us] of the diagram after 1.5 s, interpreted or ``compiled``."""
     diagram, rigs = running(config)
+    tick = CompiledTick(diagram) if compiled else diagram.tick
+    tick(rigs.time)  # the first call loads (or compiles) the kernel
     state = {"t": rigs.time}
-    return per_call_us(lambda: diagram.tick(state["t"]), n=1000, repeats=5)
+    return per_call_us(lambda: tick(state["t"]), n=1000, repeats=5)
 
 
 def block_costs() -> dict[str, float]:
@@ -80,9 +86,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_quick_flag(parser)
     args = apply_quick(parser.parse_args(), sim_time=0.2)
-    print("HIL tick (HilDiagram.tick, 4 wheelsets, dt = 1 ms), best of 5 x 1000:")
-    print(f"  filter on : {tick_us(HilConfig()):7.1f} us")
-    print(f"  filter off: {tick_us(HilConfig(filter={'enabled': False})):7.1f} us")
+    print("HIL tick (HilDiagram.tick, 4 wheelsets, dt = 1 ms), best of 5 x 1000, interpreted / compiled:")
+    for label, config in (
+        ("filter on ", HilConfig()),
+        ("filter off", HilConfig(filter={"enabled": False})),
+        ("canceller ", HilConfig(filter={"kind": "synchronous"})),
+    ):
+        print(f"  {label}: {tick_us(config):7.1f} us / {tick_us(config, compiled=True):5.1f} us")
     print("Per-block step_values cost [us] (x4 per tick except the train):")
     for name, us in block_costs().items():
         print(f"  {name:32s} {us:6.1f}")

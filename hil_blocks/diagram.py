@@ -76,6 +76,7 @@ import math
 from collections.abc import Sequence
 from typing import Annotated, Any, Literal, Protocol
 
+import numpy as np
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from rollerrig.hil_blocks.adhesion import AdhesionConfig
@@ -340,6 +341,11 @@ SIGNAL_UNITS: dict[str, str] = {
     "mass_centre_acceleration": "m/s^2",
     "brake_demand": "bar",
 }
+#: The unit delays of :meth:`HilDiagram.tick` (rows of :attr:`HilDiagram.delays`): the bogie
+#: motor torque ``C_s + C_brake`` applied since the last tick [N m] (the estimator's and the
+#: canceller's reference), the contact powers ``P_i`` [W] (to the virtual rail), the relative
+#: sliding ``delta_i`` (the adhesion limit) and the axle loads ``N_i`` [N].
+DELAYS: tuple[str, ...] = ("applied_torque_full", "contact_power", "relative_sliding", "axle_load_full")
 #: Values in one tick row.
 ROW_LENGTH = 2 + len(PER_WHEELSET) * N_WHEELSETS + len(TRAIN)
 
@@ -420,20 +426,19 @@ class HilDiagram:
         else:
             self.demand = TorqueRamp(config.torque_demand, dt)
         self._use_estimate = config.controller_motor_torque == "estimated"
-        self._applied_full = [0.0] * n  # unit delay: C_s of the previous tick (the filter's reference)
+        self.delays = np.zeros((len(DELAYS), n))
+        """The unit delays of the diagram, one row per :data:`DELAYS` entry, one column per
+        wheelset (an array, so that a compiled tick can share it, :mod:`rollerrig.compiled_tick`)."""
         self._init_delays()
         self.at_standstill = False
 
     def _init_delays(self) -> None:
-        """The unit delays of the adhesion loop: contact powers, sliding and axle loads."""
-        n = N_WHEELSETS
-        self._powers = [0.0] * n  # P_i [W] of the previous tick (to the virtual rail)
-        self._sliding = [0.0] * n  # delta_i of the previous tick (adhesion limit)
-        self._loads = [0.25 * self.train.total_mass * self.train.config.gravity] * n  # N_i [N]
+        """The unit delays (:data:`DELAYS`) at their initial values."""
+        self.delays[:3] = 0.0
+        self.delays[3] = 0.25 * self.train.total_mass * self.train.config.gravity
 
     def reset(self) -> None:
         """Every block back to its initial state (the rig is not reset)."""
-        self._applied_full = [0.0] * N_WHEELSETS
         self._init_delays()
         self.at_standstill = False
         self.train.reset()
@@ -484,7 +489,9 @@ class HilDiagram:
         The blocks run through their ``step_values`` (``step`` on plain floats, no input or output
         records built per tick)."""
         m = self.rig.measure()
-        applied = self._applied_full  # the torque the estimate reflects: held since the last tick
+        # the unit delays as floats: the torque the estimate reflects (held since the last tick),
+        # the contact powers, the relative sliding and the axle loads of the previous tick
+        applied, powers, deltas, loads = self.delays.tolist()
         est = [
             e.step_values(w_rm, force, c_ref)
             for e, w_rm, force, c_ref in zip(
@@ -494,14 +501,13 @@ class HilDiagram:
         w_hat, _, torque_estimate, tangential_force_est = zip(*est, strict=True)
         flt = self.filter.step_values(torque_estimate, w_hat, m.roller_angle, applied)
         position = self.train.position
-        mu_static, mu_dynamic, grade = self.rail.step_values(position, self._powers)
+        mu_static, mu_dynamic, grade = self.rail.step_values(position, powers)
         forces = [0.0] * N_WHEELSETS
         for i, ws in enumerate(self.wheelsets):
             ws.set_adhesion(mu_static[i], mu_dynamic[i])
-            limit = ws.law.envelope(self._sliding[i]) * self._loads[i]
+            limit = ws.law.envelope(deltas[i]) * loads[i]
             forces[i] = max(-limit, min(limit, tangential_force_est[i]))
         _, velocity, acceleration, axle_loads, _, _, external = self.train.step_values(forces, grade)
-        self._loads = axle_loads
         demand = self.demand.step_values(t)
         pressure_demand = self.brake_demand.step_values(t)
         braking = pressure_demand > 0.0
@@ -516,8 +522,8 @@ class HilDiagram:
             omega_ws, t_sim, omega_dot, relative_sliding, _ = self.wheelsets[i].step_values(
                 c_hat, velocity, load
             )
-            self._sliding[i] = relative_sliding
-            self._powers[i] = abs(t_sim * (r * omega_ws - velocity))
+            deltas[i] = relative_sliding
+            powers[i] = abs(t_sim * (r * omega_ws - velocity))
             c_s, sliding, _, _, _ = self.antiskids[i].step_values(
                 demand, omega_ws, omega_dot, velocity, acceleration
             )
@@ -562,6 +568,7 @@ class HilDiagram:
                 valve,
                 v_ref,
             )
+        self.delays[:] = (applied, powers, deltas, axle_loads)
         self.rig.apply(roller_scaled, motor_scaled)
         mass_centre_acceleration = (sum(forces) + external) / self.train.total_mass
         row += (velocity, acceleration, position, external, mass_centre_acceleration, pressure_demand)

@@ -45,6 +45,14 @@ Public API (the dashboard codes against these names)::
     HilSimulation(scenario, demand=block)    # this torque-demand block instead of the scenario's
                                              #   (an exported FMU's held input, rollerrig.fmu_slave)
     sim.model, sim.diagram               # the RigModel (None with "2d") and the HilDiagram
+    sim.tick_path, sim.tick_fallback     # "compiled" or "interpreted", and why not compiled
+    HilSimulation(scenario, compiled_tick=False)  # tick the interpreted diagram (the reference)
+
+The tick: compiled (:class:`rollerrig.compiled_tick.CompiledTick`, the blocks' plain step
+functions in one numba kernel) when every block of the diagram has a compiled form, else the
+interpreted :meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick`; both give the same rows
+(``tests/test_compiled_tick.py``). :attr:`HilSimulation.tick_fallback` names the reason of an
+interpreted tick (:func:`rollerrig.compiled_tick.compiled_tick_for`).
 
 The garbage collector is paused while the rig integrates (:func:`collector_paused`, inside
 :meth:`HilSimulation.advance`): a collection inside a chunk is a late period; the collection
@@ -73,6 +81,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from rollerrig.compiled_tick import CompiledTick, compiled_tick_for
 from rollerrig.fmu_block import fmu_blocks
 from rollerrig.hardware import build_hardware
 from rollerrig.hil_blocks.diagram import HilDiagram, TorqueDemandBlock
@@ -95,6 +104,7 @@ class HilSimulation:
         pacing: Literal["fast", "realtime"] | None = None,
         record_rows: int | None = None,
         demand: TorqueDemandBlock | None = None,
+        compiled_tick: bool = True,
     ) -> None:
         pin_native_threads()  # before the rig is built: its bits must not depend on the pools
         self.scenario = scenario
@@ -117,6 +127,9 @@ class HilSimulation:
             )
         except ValueError as exc:
             raise ConfigError(f"{scenario.source}: [hil] {exc}") from None
+        self.tick_fallback = compiled_tick_for(self.diagram) if compiled_tick else "compiled_tick=False"
+        """Why the tick is interpreted (None: it is compiled)."""
+        self._tick_diagram = self.diagram.tick if self.tick_fallback else CompiledTick(self.diagram)
         self.recorder = Recorder(max_rows=record_rows)
         self.ticks = 0  # the clock: the next sample time is ticks * dt
         self.failure: str | None = None
@@ -129,6 +142,11 @@ class HilSimulation:
         self._phi_T = scenario.rig.scaling.torque  # delivered motor torque [N m]: scaled -> full scale
 
     # ------------------------------------------------------------------ time
+    @property
+    def tick_path(self) -> str:
+        """``"compiled"`` or ``"interpreted"`` (:attr:`tick_fallback` says why)."""
+        return "interpreted" if self.tick_fallback else "compiled"
+
     @property
     def t(self) -> float:
         """Simulated time [s] of the rig state."""
@@ -149,7 +167,7 @@ class HilSimulation:
         """One HIL tick at ``t_sample``: the diagram, then the record of the tick."""
         if self.pacer is not None:
             self.pacer.wait(t_sample)
-        row = self.diagram.tick(t_sample)
+        row = self._tick_diagram(t_sample)
         wheel, gy, imbalance = self.rig.wheelset_truth()
         row += gy
         row += wheel

@@ -1,0 +1,135 @@
+"""The compiled tick (rollerrig.compiled_tick) against the interpreted diagram (the reference).
+
+The maths of each block is written once, as plain functions in rollerrig.hil_blocks; the
+interpreted tick calls them through the block classes, the compiled tick calls the same
+function objects compiled by numba. The same scenario run both ways must give every recorded
+signal bit for bit. One exception, with its reason: ``disturbance_amplitude_full`` of the
+synchronous canceller is ``math.hypot(a, b)``, which CPython computes with its own correctly
+rounded algorithm and numba with the C library's ``hypot``: they may differ in the last bit
+(1 ulp, relative 2.2e-16); the amplitude is a recorded output only (nothing feeds back), so the
+bound 1e-15 relative on it is the whole effect.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rollerrig.compiled_tick import PLAIN_FUNCTIONS, CompiledTick, compiled_tick_for
+from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
+from rollerrig.hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig, wheelset_step
+from rollerrig.rig_model.base.rig import load_rig
+from rollerrig.rig_model.base.vehicle import load_vehicle
+from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+from rollerrig.scenario import load_scenario
+from rollerrig.simulation import HilSimulation
+
+VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")
+RIG = load_rig("rigs/mdm_1to5.toml")
+ONE_ULP_SIGNALS = {"disturbance_amplitude_full"}  # math.hypot (module docstring)
+
+
+def _record(name: str, overrides: list[str], compiled: bool) -> tuple[HilSimulation, dict[str, np.ndarray]]:
+    sim = HilSimulation(load_scenario(name, overrides), compiled_tick=compiled)
+    record = sim.run(progress=False)
+    assert sim.failure is None, sim.failure
+    return sim, record
+
+
+def _assert_same_record(compiled: dict[str, np.ndarray], interpreted: dict[str, np.ndarray]) -> None:
+    assert compiled.keys() == interpreted.keys()
+    for name, reference in interpreted.items():
+        value = compiled[name]
+        assert value.shape == reference.shape, name
+        if name in ONE_ULP_SIGNALS:
+            np.testing.assert_allclose(value, reference, rtol=1e-15, atol=0.0, err_msg=name)
+        else:
+            np.testing.assert_array_equal(value, reference, err_msg=name)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "scenario1_hunting_smoke",
+        "scenario2_imbalance_filter_smoke",
+        "scenario2_imbalance_synchronous_smoke",
+    ],
+)
+def test_compiled_tick_gives_the_interpreted_record_2d(name: str) -> None:
+    sim_c, compiled = _record(name, ["backend=2d"], compiled=True)
+    sim_i, interpreted = _record(name, ["backend=2d"], compiled=False)
+    assert (sim_c.tick_path, sim_c.tick_fallback) == ("compiled", None)
+    assert sim_i.tick_path == "interpreted"
+    assert compiled["time"].size == round(2.0 / 1e-3)
+    # the runs exercise the anti-skid (slides) and the filter: the comparison covers their branches
+    assert np.any(interpreted["sliding"] == 1.0)
+    _assert_same_record(compiled, interpreted)
+
+
+def test_compiled_tick_gives_the_interpreted_record_3d() -> None:
+    overrides = ["duration=0.3", "metrics.window=[0.1, 0.3]", "hil.torque_demand.delay=0.0"]
+    sim_c, compiled = _record("scenario2_imbalance_synchronous_smoke", overrides, compiled=True)
+    _, interpreted = _record("scenario2_imbalance_synchronous_smoke", overrides, compiled=False)
+    assert sim_c.model is not None and sim_c.tick_path == "compiled"
+    _assert_same_record(compiled, interpreted)
+
+
+def test_live_changes_reach_the_compiled_tick() -> None:
+    """set_mu, the filter switch and the demand act on the arrays the kernel shares with the blocks."""
+    records = []
+    for compiled in (True, False):
+        sim = HilSimulation(
+            load_scenario("scenario2_imbalance_filter_smoke", ["backend=2d"]), compiled_tick=compiled
+        )
+        sim.advance(0.8)
+        sim.set_mu(0.08)
+        sim.set_filter_enabled(False)
+        sim.set_torque_demand(scale=0.5)
+        sim.advance(1.2)
+        records.append(sim.record())
+    _assert_same_record(*records)
+    assert records[0]["mu_available"][-1, 0] == pytest.approx(0.08)
+
+
+def test_braking_and_identified_inertia_fall_back_with_their_reason() -> None:
+    sim = HilSimulation(load_scenario("braking_low_adhesion_smoke", ["backend=2d"]))
+    assert sim.tick_path == "interpreted"
+    assert "braking system" in sim.tick_fallback
+    rigs = VirtualRigSet(VirtualRollerRigConfig(), VEHICLE, RIG, 1e-3, count=4)
+    diagram = HilDiagram(HilConfig(estimator={"inertia": "identified"}), VEHICLE, RIG, rigs)
+    assert "identifies the inertia" in compiled_tick_for(diagram)
+    with pytest.raises(ValueError, match="identifies the inertia"):
+        CompiledTick(diagram)
+
+
+def test_a_non_finite_measurement_raises_the_estimators_error() -> None:
+    rigs = VirtualRigSet(VirtualRollerRigConfig(), VEHICLE, RIG, 1e-3, count=4)
+    diagram = HilDiagram(HilConfig(), VEHICLE, RIG, rigs)
+    tick = CompiledTick(diagram)
+    tick(0.0)
+    measure = rigs.measure
+
+    def broken():
+        m = measure()
+        m.support_force[2] = math.nan
+        return m
+
+    rigs.measure = broken
+    with pytest.raises(ValueError, match="TorqueEstimator.step: non-finite input"):
+        tick(1e-3)
+
+
+def test_the_plain_functions_run_interpreted() -> None:
+    """The functions numba compiles are ordinary Python: the class calls them, and a call by hand
+    on the class's arrays gives the class's step (one implicit Euler step, module docstring)."""
+    assert all(callable(fn) and not hasattr(fn, "py_func") for fn in PLAIN_FUNCTIONS)
+    ws = WheelsetBlock(WheelsetBlockConfig(), AdhesionConfig(), VEHICLE, 1e-3)
+    twin = WheelsetBlock(WheelsetBlockConfig(), AdhesionConfig(), VEHICLE, 1e-3)
+    by_hand = wheelset_step(
+        twin.params, AdhesionLaw(AdhesionConfig()).params, twin.state, 2000.0, 69.0, 1.1e5
+    )
+    assert ws.step_values(2000.0, 69.0, 1.1e5) == by_hand
+    assert ws.state[0] == twin.state[0] > 150.0  # the motor torque speeds the wheel up
