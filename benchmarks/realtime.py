@@ -58,7 +58,7 @@ def run(
     scenario = load_scenario(name, [*(overrides or []), *([f'solver.kind="{solver}"'] if solver else [])])
     sim = HilSimulation(scenario)
     model = sim.model
-    diagram_tick = sim.diagram.tick
+    diagram_tick = sim.diagram_tick
     stamps: list[float] = []
     hil = {"wall": 0.0, "contact": 0.0}
     gc_runs: list[float] = []
@@ -76,7 +76,7 @@ def run(
         if phase == "start":
             gc_runs.append(time.perf_counter())
 
-    sim.diagram.tick = timed_tick
+    sim.diagram_tick = timed_tick
     gc.callbacks.append(on_gc)
     t_end = scenario.config.duration if sim_time is None else sim_time
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -108,6 +108,7 @@ def run(
         "evaluations": model.contact.calls,
         "us_per_evaluation": 1e6 * contact / max(model.contact.calls, 1),
         "us_per_tick": 1e6 * blocks / max(len(stamps), 1),
+        "tick_path": sim.tick_path if sim.tick_fallback is None else f"{sim.tick_path} ({sim.tick_fallback})",
     }
 
 
@@ -144,7 +145,10 @@ def main() -> None:
             f"{r['us_per_evaluation']:7.1f} {r['us_per_tick']:7.1f}",
             flush=True,
         )
-        print(f"{'':36s} worst period at tick {r['worst_tick']}{cause}; {r['gc_runs']} gc runs in the run")
+        print(
+            f"{'':36s} worst period at tick {r['worst_tick']}{cause}; {r['gc_runs']} gc runs in the run; "
+            f"tick {r['tick_path']}"
+        )
         if args.also_2d:
             print(f"{'':36s} 2D backend: RTF {rtf_2d(name, args.sim_time, args.overrides):.3f}", flush=True)
 

@@ -384,32 +384,20 @@ class CompiledTick:
         self._mu = np.zeros((2, n))
         self._row = np.zeros(ROW_LENGTH)
         self._torques = np.zeros((2, n))
+        # load (or compile) the kernel now, on copies, not in the first period of the run
+        _tick(0.0, 0.0, 0.0, 0.0, *_copies(self._arguments(d.filter.enabled)))
 
-    def __call__(self, t: float) -> list[float]:
-        """One HIL sample at ``t`` [s] (:meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick`)."""
-        d = self.diagram
-        m = d.rig.measure()
-        meas = self._meas
-        meas[0], meas[1], meas[2] = m.roller_speed, m.roller_angle, m.support_force
-        delays = d.delays
-        mu_static, mu_dynamic, grade = d.rail.step_values(d.train.position, delays[1])
-        self._mu[0], self._mu[1] = mu_static, mu_dynamic
-        demand = d.demand.step_values(t)
-        pressure_demand = d.brake_demand.step_values(t)
-        flt = d.filter
-        status = _tick(
-            t,
-            demand,
-            pressure_demand,
-            grade,
-            meas,
+    def _arguments(self, bank_enabled: bool) -> tuple:
+        """The kernel's arguments after ``t, demand, pressure_demand, grade``."""
+        return (
+            self._meas,
             self._mu,
             self._consts,
-            delays,
+            self.diagram.delays,
             self._est_params,
             self._est_state,
             self._kind,
-            flt.enabled,
+            bank_enabled,
             self._bank,
             self._edges,
             *self._canc,
@@ -423,6 +411,19 @@ class CompiledTick:
             self._row,
             self._torques,
         )
+
+    def __call__(self, t: float) -> list[float]:
+        """One HIL sample at ``t`` [s] (:meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick`)."""
+        d = self.diagram
+        m = d.rig.measure()
+        meas = self._meas
+        meas[0], meas[1], meas[2] = m.roller_speed, m.roller_angle, m.support_force
+        delays = d.delays
+        mu_static, mu_dynamic, grade = d.rail.step_values(d.train.position, delays[1])
+        self._mu[0], self._mu[1] = mu_static, mu_dynamic
+        demand = d.demand.step_values(t)
+        pressure_demand = d.brake_demand.step_values(t)
+        status = _tick(t, demand, pressure_demand, grade, *self._arguments(d.filter.enabled))
         if status != OK:  # the interpreted blocks raise their own error
             for e, w_rm, force in zip(d.estimators, m.roller_speed, m.support_force, strict=True):
                 e.step_values(w_rm, force)
@@ -430,6 +431,14 @@ class CompiledTick:
         roller, motor = self._torques.tolist()
         d.rig.apply(roller, motor)
         return self._row.tolist()
+
+
+def _copies(arguments: tuple) -> list:
+    """``arguments`` with every array (also inside tuples) copied: a call on them changes nothing."""
+    return [
+        tuple(a.copy() for a in v) if isinstance(v, tuple) else v.copy() if isinstance(v, np.ndarray) else v
+        for v in arguments
+    ]
 
 
 def flush_stale_kernel() -> bool:

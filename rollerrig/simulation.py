@@ -46,6 +46,7 @@ Public API (the dashboard codes against these names)::
                                              #   (an exported FMU's held input, rollerrig.fmu_slave)
     sim.model, sim.diagram               # the RigModel (None with "2d") and the HilDiagram
     sim.tick_path, sim.tick_fallback     # "compiled" or "interpreted", and why not compiled
+    sim.diagram_tick(t)                  # the tick the clock calls (compiled or diagram.tick)
     HilSimulation(scenario, compiled_tick=False)  # tick the interpreted diagram (the reference)
 
 The tick: compiled (:class:`rollerrig.compiled_tick.CompiledTick`, the blocks' plain step
@@ -129,7 +130,7 @@ class HilSimulation:
             raise ConfigError(f"{scenario.source}: [hil] {exc}") from None
         self.tick_fallback = compiled_tick_for(self.diagram) if compiled_tick else "compiled_tick=False"
         """Why the tick is interpreted (None: it is compiled)."""
-        self._tick_diagram = self.diagram.tick if self.tick_fallback else CompiledTick(self.diagram)
+        self.diagram_tick = self.diagram.tick if self.tick_fallback else CompiledTick(self.diagram)
         self.recorder = Recorder(max_rows=record_rows)
         self.ticks = 0  # the clock: the next sample time is ticks * dt
         self.failure: str | None = None
@@ -167,7 +168,7 @@ class HilSimulation:
         """One HIL tick at ``t_sample``: the diagram, then the record of the tick."""
         if self.pacer is not None:
             self.pacer.wait(t_sample)
-        row = self._tick_diagram(t_sample)
+        row = self.diagram_tick(t_sample)
         wheel, gy, imbalance = self.rig.wheelset_truth()
         row += gy
         row += wheel
