@@ -203,7 +203,9 @@ def canceller_channel(
         for j in range(n_rotors):
             s_j, base = s * float(rotors[j, 1]) * float(rotors[j, 1]), 2 * harmonics * j
             first_a, first_b = first_a + s_j * float(x[base]), first_b + s_j * float(x[base + 1])
-    amplitude = math.hypot(first_a, first_b)
+    # sqrt(a^2 + b^2), not math.hypot: CPython's hypot is its own algorithm, numba's the C
+    # library's, and they may differ in the last bit; sqrt is correctly rounded in both
+    amplitude = math.sqrt(first_a * first_a + first_b * first_b)
     phase = math.atan2(first_a, first_b)  # a cos + b sin = amplitude sin(theta + phase)
     if params[5] != 0.0:
         return torque - estimate, estimate, amplitude, phase

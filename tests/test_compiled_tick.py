@@ -3,11 +3,8 @@
 The maths of each block is written once, as plain functions in rollerrig.hil_blocks; the
 interpreted tick calls them through the block classes, the compiled tick calls the same
 function objects compiled by numba. The same scenario run both ways must give every recorded
-signal bit for bit. One exception, with its reason: ``disturbance_amplitude_full`` of the
-synchronous canceller is ``math.hypot(a, b)``, which CPython computes with its own correctly
-rounded algorithm and numba with the C library's ``hypot``: they may differ in the last bit
-(1 ulp, relative 2.2e-16); the amplitude is a recorded output only (nothing feeds back), so the
-bound 1e-15 relative on it is the whole effect.
+signal bit for bit (no fastmath; the canceller's amplitude is ``sqrt(a^2 + b^2)`` rather than
+``math.hypot``, which CPython and numba compute with different algorithms).
 """
 
 from __future__ import annotations
@@ -29,7 +26,6 @@ from rollerrig.simulation import HilSimulation
 
 VEHICLE = load_vehicle("vehicles/manchester_wagon.toml")
 RIG = load_rig("rigs/mdm_1to5.toml")
-ONE_ULP_SIGNALS = {"disturbance_amplitude_full"}  # math.hypot (module docstring)
 
 
 def _record(name: str, overrides: list[str], compiled: bool) -> tuple[HilSimulation, dict[str, np.ndarray]]:
@@ -44,10 +40,7 @@ def _assert_same_record(compiled: dict[str, np.ndarray], interpreted: dict[str, 
     for name, reference in interpreted.items():
         value = compiled[name]
         assert value.shape == reference.shape, name
-        if name in ONE_ULP_SIGNALS:
-            np.testing.assert_allclose(value, reference, rtol=1e-15, atol=0.0, err_msg=name)
-        else:
-            np.testing.assert_array_equal(value, reference, err_msg=name)
+        np.testing.assert_array_equal(value, reference, err_msg=name)
 
 
 @pytest.mark.parametrize(
