@@ -34,9 +34,9 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
-import numpy as np
 from pydantic import Field, model_validator
 
+from rollerrig.hil_blocks.block import MutableFloats
 from rollerrig.rig_model.base.config import StrictModel
 
 
@@ -84,31 +84,31 @@ def relative_sliding(velocity: float, wheel_radius: float, omega: float) -> floa
     return (rolling - velocity) / ref
 
 
-def adhesion_mu_and_slope(law: np.ndarray, delta: float) -> tuple[float, float]:
+def adhesion_mu_and_slope(law: MutableFloats, delta: float) -> tuple[float, float]:
     """``mu(delta)`` and ``d mu / d delta`` of the creep curve (module docstring; the slope is even
     in ``delta``); ``law = [mu_static, mu_dynamic, delta_peak, delta_decay]``
     (:attr:`AdhesionLaw.params`). A plain function: :class:`AdhesionLaw` and the compiled tick
     (:mod:`rollerrig.compiled_tick`) both call it."""
-    mu_s, d_peak = float(law[0]), float(law[2])
+    mu_s, d_peak = law[0], law[2]
     d = abs(delta)
     if d <= d_peak:
         v = 1.0 - d / d_peak
         m = mu_s * (1.0 - v * v * v)
         slope = 3.0 * mu_s * v * v / d_peak
     else:
-        mu_d, d_decay = float(law[1]), float(law[3])
+        mu_d, d_decay = law[1], law[3]
         e = (mu_s - mu_d) * math.exp(-(d - d_peak) / d_decay)
         m = mu_d + e
         slope = -e / d_decay
     return (m if delta >= 0.0 else -m), slope
 
 
-def adhesion_envelope(law: np.ndarray, delta: float) -> float:
+def adhesion_envelope(law: MutableFloats, delta: float) -> float:
     """The largest ``|mu|`` the contact can carry at relative sliding ``delta`` (``law`` as in
     :func:`adhesion_mu_and_slope`): ``mu_static`` for ``|delta| <= delta_peak``, ``|mu(delta)|``
     beyond."""
     if abs(delta) <= law[2]:
-        return float(law[0])
+        return law[0]
     return abs(adhesion_mu_and_slope(law, delta)[0])
 
 
@@ -123,7 +123,7 @@ class AdhesionLaw:
 
     def __init__(self, config: AdhesionConfig) -> None:
         self.config = config
-        self.params = np.array([config.mu_static, config.mu_dynamic, config.delta_peak, config.delta_decay])
+        self.params = [config.mu_static, config.mu_dynamic, config.delta_peak, config.delta_decay]
 
     relative_sliding = staticmethod(relative_sliding)
 

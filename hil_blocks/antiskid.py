@@ -33,10 +33,9 @@ import math
 from dataclasses import dataclass
 from typing import Annotated
 
-import numpy as np
 from pydantic import Field, model_validator
 
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, MutableFloats, require_positive
 from rollerrig.rig_model.base.config import StrictModel
 
 
@@ -85,8 +84,8 @@ class AntiSkidOutput:
 
 
 def antiskid_step(
-    params: np.ndarray,
-    state: np.ndarray,
+    params: Floats,
+    state: MutableFloats,
     demand_full: float,
     omega: float,
     omega_dot: float,
@@ -98,7 +97,7 @@ def antiskid_step(
     rate_down, rate_up, torque_max]`` (:attr:`AntiSkid.params`), ``state = [sliding, L]``
     (updated in place). Returns the fields of :class:`AntiSkidOutput`. The one copy of the
     maths: the class and the compiled tick (:mod:`rollerrig.compiled_tick`) call it."""
-    r = float(params[0])
+    r = params[0]
     e_v = omega * r - velocity
     e_a = omega_dot * r - acceleration
     if state[0] != 0.0:
@@ -106,15 +105,15 @@ def antiskid_step(
     else:
         sliding = 1 if (e_v > params[2] or e_a > params[4]) else 0
     state[0] = sliding
-    limit = float(state[1])
+    limit = state[1]
     if demand_full <= 0.0:
         return demand_full, sliding, e_v, e_a, limit
     applied = min(demand_full, limit)
-    torque_max = float(params[8])
+    torque_max = params[8]
     if sliding:
-        state[1] = max(0.0, applied - float(params[6]) * float(params[1]))
+        state[1] = max(0.0, applied - params[6] * params[1])
     elif limit < torque_max:
-        state[1] = min(torque_max, limit + float(params[7]) * float(params[1]))
+        state[1] = min(torque_max, limit + params[7] * params[1])
     return applied, sliding, e_v, e_a, limit
 
 
@@ -127,21 +126,19 @@ class AntiSkid:
         self.radius = wheel_radius
         self.dt = dt
         c = config
-        self.params = np.array(
-            [
-                wheel_radius,
-                dt,
-                c.speed_threshold,
-                c.speed_release,
-                c.acceleration_threshold,
-                c.acceleration_release,
-                c.rate_down,
-                c.rate_up,
-                c.torque_max,
-            ]
+        self.params = (
+            wheel_radius,
+            dt,
+            c.speed_threshold,
+            c.speed_release,
+            c.acceleration_threshold,
+            c.acceleration_release,
+            c.rate_down,
+            c.rate_up,
+            c.torque_max,
         )
         """The parameters of :func:`antiskid_step`."""
-        self.state = np.zeros(2)
+        self.state = [0.0, math.inf]
         """``[sliding, L]``: the adhesion state (0 or 1) and the torque limit [N m]."""
         self.reset()
 

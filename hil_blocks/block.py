@@ -16,14 +16,29 @@ state and has these methods:
 
 Live changes (adhesion level, filter on/off, torque demand scale) are public methods of the block
 that owns the parameter (``RailAdhesion.set_mu``, ``MultiStateFilter.set_enabled``,
-``TorqueRamp.set_scale`` ...), never writes into a block from outside. The wiring of the blocks
+``TorqueRamp.set_scale`` ...), never writes into a block from outside.
+
+The maths of a block's step is a module-level plain function on floats and :data:`Floats` /
+:data:`MutableFloats` (``wheelset_step``, ``controller_step`` ...) that ``step_values`` calls
+with the block's ``params`` and ``state``: the compiled tick (:mod:`rollerrig.compiled_tick`)
+calls the same functions (``docs/architecture.md``, "The two faces of a block"). The wiring of the blocks
 is :mod:`rollerrig.hil_blocks.diagram`. Inputs and outputs are ``dataclass(slots=True)`` records of plain
 floats; treat them as values.
 """
 
 from __future__ import annotations
 
+from collections.abc import MutableSequence, Sequence
 from typing import Protocol, TypeVar
+
+import numpy as np
+
+Floats = Sequence[float] | np.ndarray
+"""The parameters of a block's plain step function (:mod:`rollerrig.compiled_tick`): a tuple of
+floats in the interpreted tick (fast to index), a float64 array in the compiled one."""
+MutableFloats = MutableSequence[float] | np.ndarray
+"""The state (or the live parameters) of a block's plain step function, updated in place: a list
+of floats owned by the block, or the row of an array the compiled tick shares with it."""
 
 In = TypeVar("In", contravariant=True)
 Out = TypeVar("Out", covariant=True)

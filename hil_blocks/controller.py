@@ -59,10 +59,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated
 
-import numpy as np
 from pydantic import Field
 
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.rig import RigConfig
 from rollerrig.rig_model.base.vehicle import VehicleConfig
@@ -102,19 +101,15 @@ class ControllerOutput:
     saturated: bool  # a torque or speed limit was active
 
 
-def controller_linear_term(
-    params: np.ndarray, motor_torque_full: float, tangential_force_full: float
-) -> float:
+def controller_linear_term(params: Floats, motor_torque_full: float, tangential_force_full: float) -> float:
     """``u_cont = R/r (C_s (1 - J_B phi_T / J) + J_B / J T_sim r)`` [N m, scaled] from ``C`` (full
     scale, divided by phi_T here) and ``T_sim``; ``params`` as in :func:`controller_step`."""
-    c_scaled = motor_torque_full / float(params[0])
-    return float(params[1]) * (
-        c_scaled * float(params[2]) + float(params[3]) * tangential_force_full * float(params[4])
-    )
+    c_scaled = motor_torque_full / params[0]
+    return params[1] * (c_scaled * params[2] + params[3] * tangential_force_full * params[4])
 
 
 def controller_step(
-    params: np.ndarray,
+    params: Floats,
     motor_torque_full: float,
     tangential_force_full: float,
     omega_ws: float,
@@ -127,16 +122,16 @@ def controller_step(
     (:mod:`rollerrig.compiled_tick`) call it."""
     u_cont = controller_linear_term(params, motor_torque_full, tangential_force_full)
     error = omega_ws - omega_hat
-    boundary_layer = float(params[6])
+    boundary_layer = params[6]
     if boundary_layer > 0.0:
         s = max(-1.0, min(1.0, error / boundary_layer))
     else:
         s = float((error > 0.0) - (error < 0.0))
-    u_disc = -float(params[5]) * s
+    u_disc = -params[5] * s
     torque = u_cont + u_disc
-    lim = float(params[7])
+    lim = params[7]
     u_lim = max(-lim, min(lim, torque))
-    omega_max = float(params[8])
+    omega_max = params[8]
     if omega_roller <= -omega_max:  # forward, at the limit: no accelerating (u < 0)
         u_lim = max(u_lim, 0.0)
     elif omega_roller >= omega_max:
@@ -175,18 +170,16 @@ class Controller:
         self.omega_max = rig.limits.roller_speed
         self._ratio = self.J_B_scaled / self.J_full
         self._c_gain = 1.0 - self._ratio * self.phi_T  # 1 - J_B phi_T / J
-        self.params = np.array(
-            [
-                self.phi_T,
-                self.radius_ratio,
-                self._c_gain,
-                self._ratio,
-                self.wheel_radius_full,
-                config.sliding_gain_scaled,
-                config.boundary_layer,
-                self.torque_limit_scaled,
-                self.omega_max,
-            ]
+        self.params = (
+            self.phi_T,
+            self.radius_ratio,
+            self._c_gain,
+            self._ratio,
+            self.wheel_radius_full,
+            config.sliding_gain_scaled,
+            config.boundary_layer,
+            self.torque_limit_scaled,
+            self.omega_max,
         )
         """The parameters of :func:`controller_step`."""
 

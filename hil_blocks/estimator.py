@@ -62,6 +62,7 @@ import numpy as np
 from pydantic import Field
 from scipy import signal
 
+from rollerrig.hil_blocks.block import Floats, MutableFloats
 from rollerrig.hil_blocks.inertia_identifier import InertiaIdentifier, InertiaIdentifierConfig
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.scaling import Scaling
@@ -120,7 +121,7 @@ def differentiator_coefficients(config: EstimatorConfig, dt: float) -> tuple[np.
 
 
 def estimator_measure(
-    params: np.ndarray, state: np.ndarray, roller_speed: float, support_force_scaled: float
+    params: Floats, state: MutableFloats, roller_speed: float, support_force_scaled: float
 ) -> tuple[float, float, float, float]:
     """The estimator's sensor side on plain floats and arrays: ``(w_hat, dw_hat, T_hat r,
     T_hat)`` [rad/s, rad/s^2, N m, N; full scale] from the measured roller speed and scaled
@@ -129,16 +130,16 @@ def estimator_measure(
     zi1]`` (:attr:`TorqueEstimator.params`), ``state = [z0, z1, started]`` (updated in place).
     The one copy of the maths: the class and the compiled tick (:mod:`rollerrig.compiled_tick`)
     call it and :func:`estimator_torque`."""
-    w_hat = -float(params[0]) * roller_speed
+    w_hat = -params[0] * roller_speed
     if state[2] == 0.0:
-        state[0] = float(params[8]) * w_hat
-        state[1] = float(params[9]) * w_hat
+        state[0] = params[8] * w_hat
+        state[1] = params[9] * w_hat
         state[2] = 1.0
-    y = float(params[3]) * w_hat + float(state[0])
-    state[0] = float(params[4]) * w_hat - float(params[6]) * y + float(state[1])
-    state[1] = float(params[5]) * w_hat - float(params[7]) * y
-    t_hat_full = support_force_scaled * float(params[1])
-    return w_hat, y, t_hat_full, t_hat_full * float(params[2])
+    y = params[3] * w_hat + state[0]
+    state[0] = params[4] * w_hat - params[6] * y + state[1]
+    state[1] = params[5] * w_hat - params[7] * y
+    t_hat_full = support_force_scaled * params[1]
+    return w_hat, y, t_hat_full, t_hat_full * params[2]
 
 
 def estimator_torque(tangential_torque_full: float, inertia_full: float, dw_hat: float) -> float:
@@ -184,9 +185,16 @@ class TorqueEstimator:
         self.radius_ratio = radius_ratio
         b, a = differentiator_coefficients(config, dt)
         zi = signal.lfilter_zi(b, a)
-        self.params = np.array([radius_ratio, scaling.force, wheel_radius_full, *b, *a[1:], *zi])
+        self.params = (
+            radius_ratio,
+            scaling.force,
+            wheel_radius_full,
+            *b.tolist(),
+            *a[1:].tolist(),
+            *zi.tolist(),
+        )
         """``[kappa, phi_F, r, b0, b1, b2, a1, a2, zi0, zi1]`` (:func:`estimator_measure`)."""
-        self.state = np.zeros(3)
+        self.state = [0.0, 0.0, 0.0]
         """``[z0, z1, started]``: the differentiator's DF2T state, 1 once it has started."""
         self.identifier = (
             InertiaIdentifier(config.inertia_identifier, dt, wheelset_inertia_full)
@@ -196,7 +204,7 @@ class TorqueEstimator:
 
     def reset(self) -> None:
         """Forget the derivative state; the next step starts at rest (dw_hat = 0)."""
-        self.state[:] = 0.0
+        self.state[:] = (0.0, 0.0, 0.0)
         if self.identifier is not None:
             self.identifier.reset()
 

@@ -112,6 +112,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
+from rollerrig.hil_blocks.block import MutableFloats
 from rollerrig.hil_blocks.multistate_filter import NO_BAND, DisturbanceFilter
 from rollerrig.rig_model.base.config import StrictModel
 
@@ -144,10 +145,10 @@ class SynchronousCancellerConfig(StrictModel):
 
 
 def canceller_channel(
-    params: np.ndarray,
-    rotors: np.ndarray,
-    x: np.ndarray,
-    rate: np.ndarray,
+    params: MutableFloats,
+    rotors: Sequence[Sequence[float]] | np.ndarray,
+    x: MutableFloats,
+    rate: MutableFloats,
     torque: float,
     omega: float,
     theta: float,
@@ -161,14 +162,14 @@ def canceller_channel(
     their change per tick (both updated in place). Returns ``(C_hat, C_Df, amplitude,
     phase)``. The one copy of the maths: the class and the compiled tick
     (:mod:`rollerrig.compiled_tick`) call it."""
-    harmonics, alpha, beta, inv_w2 = int(params[0]), float(params[1]), float(params[2]), float(params[3])
+    harmonics, alpha, beta, inv_w2 = int(params[0]), params[1], params[2], params[3]
     half_gain = 0.5 * harmonics * alpha
-    n_rotors = rotors.shape[0]
+    n_rotors = len(rotors)
     s = omega * omega * inv_w2
     residual = torque - reference if params[4] != 0.0 else torque
     if harmonics == 1 and n_rotors == 1:  # the default, written out: half the cost
         c, d = math.cos(theta), math.sin(theta)
-        x0, x1, u0, u1 = float(x[0]), float(x[1]), float(rate[0]), float(rate[1])
+        x0, x1, u0, u1 = x[0], x[1], rate[0], rate[1]
         prediction = s * (c * x0 + d * x1)
         g = (residual - prediction) * s / (s * s + LOW_SPEED_SCALE)
         x0 += u0 + alpha * g * c
@@ -181,16 +182,16 @@ def canceller_channel(
         total = 0.0
         prediction = 0.0
         for j in range(n_rotors):  # the prediction from the phasors before this tick's update
-            s_j = s * float(rotors[j, 1]) * float(rotors[j, 1])
+            s_j = s * rotors[j][1] * rotors[j][1]
             total += s_j * s_j
-            a = float(rotors[j, 0]) * theta
+            a = rotors[j][0] * theta
             for h in range(1, harmonics + 1):
                 i = 2 * harmonics * j + 2 * (h - 1)
-                prediction += s_j * (math.cos(h * a) * float(x[i]) + math.sin(h * a) * float(x[i + 1]))
+                prediction += s_j * (math.cos(h * a) * x[i] + math.sin(h * a) * x[i + 1])
         g = (residual - prediction) / (total + LOW_SPEED_SCALE)
         for j in range(n_rotors):
-            s_j = s * float(rotors[j, 1]) * float(rotors[j, 1])
-            a = float(rotors[j, 0]) * theta
+            s_j = s * rotors[j][1] * rotors[j][1]
+            a = rotors[j][0] * theta
             for h in range(1, harmonics + 1):
                 i = 2 * harmonics * j + 2 * (h - 1)
                 c, d = math.cos(h * a), math.sin(h * a)
@@ -201,8 +202,8 @@ def canceller_channel(
         estimate = prediction + half_gain * g * total
         first_a, first_b = 0.0, 0.0
         for j in range(n_rotors):
-            s_j, base = s * float(rotors[j, 1]) * float(rotors[j, 1]), 2 * harmonics * j
-            first_a, first_b = first_a + s_j * float(x[base]), first_b + s_j * float(x[base + 1])
+            s_j, base = s * rotors[j][1] * rotors[j][1], 2 * harmonics * j
+            first_a, first_b = first_a + s_j * x[base], first_b + s_j * x[base + 1]
     # sqrt(a^2 + b^2), not math.hypot: CPython's hypot is its own algorithm, numba's the C
     # library's, and they may differ in the last bit; sqrt is correctly rounded in both
     amplitude = math.sqrt(first_a * first_a + first_b * first_b)
@@ -247,8 +248,7 @@ class SynchronousCanceller(DisturbanceFilter):
             )
         # per channel, per rotor: (angle multiplier of theta, speed of the rotor / w_hat)
         self._rotors = [
-            np.array([(1.0, 1.0)] if abs(k - 1.0) <= EQUAL_RADII else [(k, 1.0), (1.0, 1.0 / k)])
-            for k in ratios
+            ((1.0, 1.0),) if abs(k - 1.0) <= EQUAL_RADII else ((k, 1.0), (1.0, 1.0 / k)) for k in ratios
         ]
         self.radius_ratios = ratios
         self.dt = dt
@@ -263,10 +263,13 @@ class SynchronousCanceller(DisturbanceFilter):
         self._alpha, self._beta = 2.0 * alpha, 2.0 * beta
         self._inv_w2 = 1.0 / cfg.omega_ref**2
         use_reference = cfg.reference == "commanded"
-        self.params = np.array([cfg.harmonics, self._alpha, self._beta, self._inv_w2, use_reference, 1.0])
+        self.params = [cfg.harmonics, self._alpha, self._beta, self._inv_w2, float(use_reference), 1.0]
         """The parameters of :func:`canceller_channel` (the last, ``enabled``, follows
         :meth:`set_enabled`)."""
         self.enabled = cfg.enabled
+        n = 2 * cfg.harmonics  # (a_h, b_h) per harmonic, rotor after rotor; their change per tick
+        self._x = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
+        self._u = [[0.0] * (n * len(rotors)) for rotors in self._rotors]
         self.reset()
 
     @property
@@ -280,10 +283,8 @@ class SynchronousCanceller(DisturbanceFilter):
 
     def reset(self) -> None:
         """Phasors and their rates back to zero."""
-        n = 2 * self.config.harmonics
-        # (a_h, b_h) per harmonic, rotor after rotor; their change per tick
-        self._x = [np.zeros(n * len(rotors)) for rotors in self._rotors]
-        self._u = [np.zeros(n * len(rotors)) for rotors in self._rotors]
+        for values in (*self._x, *self._u):  # in place: a compiled tick may share them
+            values[:] = [0.0] * len(values)
 
     def step_values(
         self,

@@ -72,7 +72,7 @@ import numpy as np
 from pydantic import Field
 from scipy.linalg import expm
 
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS, VehicleConfig
 
@@ -81,7 +81,7 @@ _WHEELSETS = (3, 4, 5, 6)
 _BOGIE_OF_WHEELSET = (_BOGIE1, _BOGIE1, _BOGIE2, _BOGIE2)
 
 
-def davis_force(resistance: np.ndarray, velocity: float) -> float:
+def davis_force(resistance: Floats, velocity: float) -> float:
     """``R(v) = (A + B v + C v^2) min(1, v / v_stop)`` [N] (>= 0, opposing the motion; 0 at
     standstill and when disabled); ``resistance = [enabled, A, B, C, v_stop]``
     (:meth:`DavisConfig.params`)."""
@@ -101,9 +101,9 @@ class DavisConfig(StrictModel):
     c: Annotated[float, Field(ge=0.0)] = 0.81
     v_stop: Annotated[float, Field(gt=0.0)] = 0.01
 
-    def params(self) -> np.ndarray:
-        """``[enabled, A, B, C, v_stop]``, the array :func:`davis_force` takes."""
-        return np.array([float(self.enabled), self.a, self.b, self.c, self.v_stop])
+    def params(self) -> tuple[float, float, float, float, float]:
+        """``(enabled, A, B, C, v_stop)``, the parameters :func:`davis_force` takes."""
+        return float(self.enabled), self.a, self.b, self.c, self.v_stop
 
     def force(self, velocity: float) -> float:
         """``R(v)`` [N] (>= 0, opposing the motion; 0 at standstill and when disabled)."""
@@ -143,8 +143,8 @@ def train_step(
     tick_matrix: np.ndarray,
     zf: np.ndarray,
     outputs: np.ndarray,
-    params: np.ndarray,
-    tangential_forces_full: np.ndarray,
+    params: Floats,
+    tangential_forces_full: Floats,
     grade: float,
 ) -> float:
     """One step of the train (module docstring) on arrays: ``zf = [z; T; a_ext; 1]`` (the state
@@ -264,7 +264,7 @@ class VirtualTrain:
         )
         self._n = n
         self._n_out = n_out
-        self.params = np.concatenate([[n, self.total_mass, g], config.resistance.params()])
+        self.params = (n, self.total_mass, g, *config.resistance.params())
         """The parameters of :func:`train_step`."""
         self._zf = np.zeros(2 * n + n_in + 1)
         self._buf = np.zeros(n_out + 2 * n)

@@ -41,11 +41,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated
 
-import numpy as np
 from pydantic import Field
 
 from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw, adhesion_mu_and_slope
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, MutableFloats, require_positive
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import VehicleConfig
 
@@ -80,9 +79,9 @@ class WheelsetOutput:
 
 
 def wheelset_step(
-    params: np.ndarray,
-    law: np.ndarray,
-    state: np.ndarray,
+    params: Floats,
+    law: MutableFloats,
+    state: MutableFloats,
     motor_torque_full: float,
     velocity: float,
     axle_load_full: float,
@@ -93,7 +92,7 @@ def wheelset_step(
     place). Returns ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``. The one
     copy of the maths: :meth:`WheelsetBlock.step_values` and the compiled tick
     (:mod:`rollerrig.compiled_tick`) call it."""
-    omega, r, inertia, dt = float(state[0]), float(params[0]), float(params[1]), float(params[2])
+    omega, r, inertia, dt = state[0], params[0], params[1], params[2]
     # eq. (16) as rollerrig.hil_blocks.adhesion.relative_sliding, written out: rolling and ref serve below
     rolling = r * omega
     speed = abs(velocity)
@@ -107,7 +106,7 @@ def wheelset_step(
         ddelta_domega = r / ref if speed >= abs(rolling) else speed * r / (ref * ref)
         jac = -r * axle_load_full * mu_slope * ddelta_domega / inertia  # f'(w) < 0
         step /= 1.0 - dt * jac
-    state[0] = min(float(params[3]), max(0.0, omega + step))
+    state[0] = min(params[3], max(0.0, omega + step))
     return omega, force, omega_dot, delta, mu
 
 
@@ -127,9 +126,9 @@ class WheelsetBlock:
         self.law = AdhesionLaw(adhesion)
         self.radius = vehicle.wheelset.nominal_wheel_radius
         self.inertia = vehicle.wheelset.Iyy + config.extra_inertia
-        self.params = np.array([self.radius, self.inertia, dt, config.omega_max])
+        self.params = (self.radius, self.inertia, dt, config.omega_max)
         """``[r, J, dt, omega_max]`` (:func:`wheelset_step`)."""
-        self.state = np.zeros(1)
+        self.state = [0.0]
         """``[w]``: the wheel speed [rad/s] of the next step."""
         self.reset()
 

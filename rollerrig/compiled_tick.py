@@ -376,9 +376,10 @@ class CompiledTick:
             n_rotors = np.array([len(r) for r in flt._rotors], dtype=np.int64)  # noqa: SLF001
             for i, r in enumerate(flt._rotors):  # noqa: SLF001
                 rotors[i, : len(r)] = r
+            flt.params = np.array(flt.params)  # shared: set_enabled writes into the kernel's array
             self._canc = (flt.params, rotors, n_rotors, x, rate)
         train = d.train
-        self._train = (train._tick_matrix, train._zf, train._buf, train.params)  # noqa: SLF001
+        self._train = (train._tick_matrix, train._zf, train._buf, np.array(train.params))  # noqa: SLF001
         self._consts = np.array([d._radius, d.phi_T, float(d._use_estimate), d._idle_brake_torque])  # noqa: SLF001
         self._meas = np.zeros((3, n))
         self._mu = np.zeros((2, n))
