@@ -52,13 +52,12 @@ Example::
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, MutableFloats, require_positive
 from rollerrig.rig_model.base.config import StrictModel
 
 APPLY, HOLD, DUMP, REFILL = 0, 1, 2, 3
@@ -146,6 +145,38 @@ class BrakeDemand:
         return self.scale * level * self._p_max
 
 
+def cylinder_torque(params: Floats, pressure: float) -> float:
+    """Brake torque [N m, full scale, <= 0] at ``pressure`` [bar]: ``-gain (p - p_0)^+``;
+    ``params`` as :attr:`BrakeCylinder.params`."""
+    return -params[0] * max(0.0, pressure - params[1])
+
+
+def cylinder_step(
+    params: Floats, state: MutableFloats, pressure_demand: float, valve: int
+) -> tuple[float, float]:
+    """One step of the cylinder (module docstring) on plain floats: ``params = [gain, p_0,
+    p_max, delay, alpha_apply, alpha_hold, alpha_dump, alpha_refill]``
+    (:attr:`BrakeCylinder.params`; ``delay`` the dead time in ticks), ``state = [p, head,
+    demands of the dead-time line..., valve states of the line...]`` (updated in place: a ring
+    buffer, ``head`` its oldest entry). Returns ``(pressure [bar], torque [N m])`` now, then the
+    pressure advances with the demand and valve state that leave the dead time. The one copy of
+    the maths: the class and the compiled tick (:mod:`rollerrig.compiled_tick`) call it."""
+    p = state[0]
+    torque = cylinder_torque(params, p)
+    delay = int(params[3])
+    if delay == 0:
+        demand, valve_state = pressure_demand, valve
+    else:
+        head = int(state[1])
+        demand, valve_state = state[2 + head], int(state[2 + delay + head])
+        state[2 + head], state[2 + delay + head] = pressure_demand, valve
+        state[1] = (head + 1) % delay
+    p_max = params[2]
+    target = 0.0 if valve_state == DUMP else min(demand, p_max)
+    state[0] = min(p_max, max(0.0, p + (target - p) * params[4 + valve_state]))
+    return p, torque
+
+
 class BrakeCylinder:
     """Pressure dynamics with dead time and valve states, and the pressure-to-torque gain."""
 
@@ -153,37 +184,35 @@ class BrakeCylinder:
         require_positive("BrakeCylinder", dt=dt)
         self.config = config
         self.dt = dt
-        self._delay = round(config.dead_time / dt)
-        self._gain = config.torque_max / (config.pressure_max - config.pressure_offset)
-        self._alpha = {
+        delay = round(config.dead_time / dt)
+        alpha = {  # per valve state
             APPLY: 1.0 - math.exp(-dt / config.tau_fill),
             HOLD: 0.0,
             DUMP: 1.0 - math.exp(-dt / config.tau_dump),
             REFILL: 1.0 - math.exp(-dt / config.tau_refill),
         }
+        gain = config.torque_max / (config.pressure_max - config.pressure_offset)
+        self.params = (gain, config.pressure_offset, config.pressure_max, float(delay))
+        self.params += tuple(alpha[state] for state in (APPLY, HOLD, DUMP, REFILL))
+        """The parameters of :func:`cylinder_step`."""
+        self.state = [0.0] * (2 + 2 * delay)
+        """The state of :func:`cylinder_step`: the pressure and the dead-time line."""
         self.reset()
 
     def reset(self) -> None:
         """Empty cylinder, the dead-time line filled with (no demand, apply)."""
-        self._p = 0.0
-        self._line: deque[tuple[float, int]] = deque([(0.0, APPLY)] * self._delay)
+        self.state[:] = [0.0, 0.0] + [0.0] * (len(self.state) - 2)  # APPLY is 0
 
     @property
     def pressure(self) -> float:
         """Cylinder pressure now [bar]."""
-        return self._p
+        return self.state[0]
 
     def torque(self, pressure: float) -> float:
         """Brake torque [N m, full scale, <= 0] at ``pressure`` [bar]."""
-        return -self._gain * max(0.0, pressure - self.config.pressure_offset)
+        return cylinder_torque(self.params, pressure)
 
     def step_values(self, pressure_demand: float, valve: int) -> tuple[float, float]:
         """``(pressure [bar], torque [N m])`` now, then the pressure advances with the demand
         [bar] and valve state that left the dead time."""
-        p = self._p
-        torque = self.torque(p)
-        self._line.append((pressure_demand, valve))
-        demand, state = self._line.popleft()
-        target = 0.0 if state == DUMP else min(demand, self.config.pressure_max)
-        self._p = min(self.config.pressure_max, max(0.0, p + (target - p) * self._alpha[state]))
-        return p, torque
+        return cylinder_step(self.params, self.state, pressure_demand, valve)

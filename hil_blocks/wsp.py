@@ -72,12 +72,13 @@ Example::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from rollerrig.hil_blocks.block import require_positive
+from rollerrig.hil_blocks.block import Floats, MutableFloats, require_positive
 from rollerrig.hil_blocks.brake import APPLY, DUMP, HOLD, REFILL
 from rollerrig.rig_model.base.config import StrictModel
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
@@ -130,6 +131,113 @@ class WspConfig(StrictModel):
         return self
 
 
+# indices of the parameters and of the state of :func:`wsp_step` (``Wsp.params``, ``Wsp.state``)
+(_R, _DT, _K_A, _K_TRAIN, _PROBES, _PROBE_MIN, _PROBE_MAX, _WHEELSET, _ENABLED, _A_REF) = range(10)
+(_SLIP_RELEASE, _SLIP_SPEED_MIN, _SLIP_HOLD, _SLIP_DUMP, _DECEL_DUMP, _SPEED_MIN) = range(10, 16)
+(_REFILL_TIME, _RELEASE_MAX, _PROBE_INTERVAL) = range(16, 19)
+(_STATE, _V_REF, _V_PREV, _A, _A_TRAIN, _TIMER, _TRIPPED, _PROBE, _SINCE_PROBE, _SLID) = range(10)
+(_ELAPSED, _SYNC_T, _SYNC_V) = range(10, 13)
+NO_PROBE = -1
+"""What :func:`wsp_probe_step` returns when the device is not probing."""
+
+
+def wsp_reset_probe(state: MutableFloats) -> None:
+    """No probe running, none since the start of the application (NaN: no value yet)."""
+    state[_PROBE] = math.nan  # time into the running probe
+    state[_SINCE_PROBE] = 0.0  # braking time since the last probe ended
+    state[_SLID] = 0.0  # the wheel left apply since then
+    state[_ELAPSED] = 0.0  # braking time of this application
+    state[_SYNC_T] = math.nan  # (time, speed) at the last probe's end
+    state[_SYNC_V] = math.nan
+
+
+def wsp_probe_step(params: Floats, state: MutableFloats, v_own: float, a_w: float) -> int:
+    """The reference axle's probe (module docstring): the valve state while probing (dump, then
+    refill at its end), :data:`NO_PROBE` when not probing."""
+    dt = params[_DT]
+    state[_ELAPSED] += dt
+    state[_SINCE_PROBE] += dt
+    if state[_SLID] == 0.0 and (state[_STATE] == HOLD or state[_STATE] == DUMP):
+        state[_SLID] = 1.0
+    if math.isnan(state[_PROBE]):
+        if not (state[_SLID] != 0.0 and state[_SINCE_PROBE] >= params[_PROBE_INTERVAL]):
+            return NO_PROBE
+        state[_PROBE] = 0.0
+    state[_PROBE] += dt
+    probe = state[_PROBE]
+    if not ((probe >= params[_PROBE_MIN] and a_w < 0.0) or probe >= params[_PROBE_MAX]):
+        state[_STATE] = DUMP
+        return DUMP
+    if not math.isnan(state[_SYNC_T]):  # the mean train deceleration between two probe ends
+        t_last, v_last = state[_SYNC_T], state[_SYNC_V]
+        state[_A_TRAIN] = min(max((v_last - v_own) / (state[_ELAPSED] - t_last), 0.0), params[_A_REF])
+    state[_SYNC_T], state[_SYNC_V] = state[_ELAPSED], v_own
+    state[_PROBE], state[_SINCE_PROBE], state[_SLID] = math.nan, 0.0, 0.0
+    state[_STATE], state[_TIMER] = REFILL, 0.0
+    return REFILL
+
+
+def wsp_step(
+    params: Floats, state: MutableFloats, braking: bool, wheel_speeds: Floats
+) -> tuple[int, float, float, float]:
+    """One step of the WSP (module docstring) on plain floats: ``params`` and ``state`` as
+    :attr:`Wsp.params`, :attr:`Wsp.state` (updated in place; NaN for "no value yet"). Returns
+    ``(valve state, v_ref [m/s], slip speed [m/s], a_w [m/s^2])``. The one copy of the maths:
+    the class and the compiled tick (:mod:`rollerrig.compiled_tick`) call it."""
+    r, dt, a_ref = params[_R], params[_DT], params[_A_REF]
+    fastest = wheel_speeds[0]
+    for k in range(1, len(wheel_speeds)):  # max(wheel_speeds): the first of equal maxima
+        if wheel_speeds[k] > fastest:
+            fastest = wheel_speeds[k]
+    fastest = r * fastest
+    v_own = r * wheel_speeds[int(params[_WHEELSET])]
+    if math.isnan(state[_V_REF]):
+        state[_V_REF], state[_V_PREV] = fastest, v_own
+    a_fall = min(a_ref, state[_A_TRAIN] + 0.15)
+    v_ref = max(fastest, state[_V_REF] - a_fall * dt)
+    state[_V_REF] = v_ref
+    a_w = state[_A] + params[_K_A] * ((v_own - state[_V_PREV]) / dt - state[_A])
+    state[_A] = a_w
+    state[_V_PREV] = v_own
+    slip = v_ref - v_own
+    valve = int(state[_STATE])
+    release_level = max(params[_SLIP_RELEASE] * v_ref, 0.5 * params[_SLIP_SPEED_MIN])
+    rolling = slip < release_level and -a_ref < a_w < 0.0
+    if braking and rolling and (valve in (APPLY, REFILL)) and math.isnan(state[_SYNC_T]):
+        state[_A_TRAIN] += params[_K_TRAIN] * (-a_w - state[_A_TRAIN])
+    if not braking:
+        state[_TRIPPED] = 0.0
+    if params[_ENABLED] == 0.0 or state[_TRIPPED] != 0.0 or not braking or v_ref < params[_SPEED_MIN]:
+        state[_STATE], state[_TIMER] = APPLY, 0.0
+        wsp_reset_probe(state)
+        return APPLY, v_ref, slip, a_w
+    if params[_PROBES] != 0.0:
+        probe = wsp_probe_step(params, state, v_own, a_w)
+        if probe != NO_PROBE:
+            return probe, v_ref, slip, a_w
+    speed_min = params[_SLIP_SPEED_MIN]
+    hold = slip > max(params[_SLIP_HOLD] * v_ref, speed_min)
+    dump = slip > max(params[_SLIP_DUMP] * v_ref, 2.0 * speed_min) or a_w < -params[_DECEL_DUMP]
+    release = slip < max(params[_SLIP_RELEASE] * v_ref, 0.5 * speed_min) and a_w > -a_ref
+    valve = int(state[_STATE])
+    if valve in (APPLY, REFILL):
+        new = DUMP if dump else HOLD if hold else valve
+    elif valve == HOLD:
+        running_away = (dump and a_w < 0.0) or a_w < -a_ref
+        new = DUMP if running_away else REFILL if release else HOLD
+    else:  # DUMP
+        new = HOLD if (a_w > 0.0 or not hold) else DUMP
+    if new != valve and (new == REFILL or valve in (APPLY, REFILL)):
+        state[_TIMER] = 0.0
+    state[_TIMER] += dt
+    if new == REFILL and state[_TIMER] >= params[_REFILL_TIME]:
+        new, state[_TIMER] = APPLY, 0.0
+    elif (new in (HOLD, DUMP)) and state[_TIMER] >= params[_RELEASE_MAX]:
+        new, state[_TIMER], state[_TRIPPED] = APPLY, 0.0, 1.0
+    state[_STATE] = new
+    return new, v_ref, slip, a_w
+
+
 class Wsp:
     """The WSP device of one wheelset (module docstring)."""
 
@@ -139,110 +247,59 @@ class Wsp:
         self.radius = wheel_radius
         self.dt = dt
         self.wheelset = wheelset
-        self._k_a = dt / (config.tau_a + dt)  # backward-Euler first-order filter gain
-        self._k_train = dt / (0.5 + dt)  # the train-deceleration estimate, 0.5 s
+        k_a = dt / (config.tau_a + dt)  # backward-Euler first-order filter gain
+        k_train = dt / (0.5 + dt)  # the train-deceleration estimate, 0.5 s
         self._probes = config.reference_axle == wheelset  # this device is the reference axle's
-        self._probe_times = (config.probe_time_min, config.probe_time_max)
+        self.params = (
+            wheel_radius,
+            dt,
+            k_a,
+            k_train,
+            float(self._probes),
+            config.probe_time_min,
+            config.probe_time_max,
+            float(wheelset),
+            float(config.enabled),
+            config.reference_deceleration,
+            config.slip_release,
+            config.slip_speed_min,
+            config.slip_hold,
+            config.slip_dump,
+            config.decel_dump,
+            config.speed_min,
+            config.refill_time,
+            config.release_time_max,
+            config.probe_interval,
+        )
+        """The parameters of :func:`wsp_step`."""
+        self.state = [0.0] * 13
+        """The state of :func:`wsp_step`: valve state, ``v_ref``, the previous own speed, ``a_w``,
+        ``a_train``, the timer, the watchdog, the probe's time, the time since the last probe,
+        whether the wheel slid since, the application's time, the last probe end's (time,
+        speed); NaN: no value yet."""
         self.reset()
 
     def reset(self) -> None:
-        self._state = APPLY
-        self._v_ref: float | None = None
-        self._v_prev: float | None = None
-        self._a = 0.0
-        self._a_train = self.config.reference_deceleration
-        self._timer = 0.0  # time in refill (refill) or held/dumped since the last refill
-        self._tripped = False  # the watchdog switched the device off for this application
-        self._reset_probe()
+        state = self.state
+        state[_STATE], state[_V_REF], state[_V_PREV], state[_A] = APPLY, math.nan, math.nan, 0.0
+        state[_A_TRAIN] = self.config.reference_deceleration
+        state[_TIMER] = 0.0  # time in refill (refill) or held/dumped since the last refill
+        state[_TRIPPED] = 0.0  # the watchdog switched the device off for this application
+        wsp_reset_probe(state)
 
-    def _reset_probe(self) -> None:
-        self._probe: float | None = None  # time into the running probe
-        self._since_probe = 0.0  # braking time since the last probe ended
-        self._slid = False  # the wheel left apply since then
-        self._elapsed = 0.0  # braking time of this application
-        self._last_sync: tuple[float, float] | None = None  # (time, speed) at the last probe's end
+    @property
+    def _a_train(self) -> float:
+        """The device's estimate of the train deceleration [m/s^2]."""
+        return self.state[_A_TRAIN]
 
     @property
     def reference_speed(self) -> float:
         """The reference speed ``v_ref`` [m/s] (0 before the first step)."""
-        return self._v_ref or 0.0
+        v_ref = self.state[_V_REF]
+        return 0.0 if math.isnan(v_ref) else v_ref
 
     def step_values(self, braking: bool, wheel_speeds: Sequence[float]) -> tuple[int, float, float, float]:
         """``(valve state, v_ref [m/s], slip speed [m/s], a_w [m/s^2])`` of this tick from the
         measured wheel speeds ``w_hat_1..4`` [rad/s]; ``braking``: the brake is demanded (else
         the device stays in apply and only tracks the speeds)."""
-        c, r, dt = self.config, self.radius, self.dt
-        fastest = r * max(wheel_speeds)
-        v_own = r * wheel_speeds[self.wheelset]
-        if self._v_ref is None:
-            self._v_ref, self._v_prev = fastest, v_own
-        a_fall = min(c.reference_deceleration, self._a_train + 0.15)
-        v_ref = max(fastest, self._v_ref - a_fall * dt)
-        self._v_ref = v_ref
-        self._a += self._k_a * ((v_own - self._v_prev) / dt - self._a)
-        self._v_prev = v_own
-        a_w, slip = self._a, v_ref - v_own
-        rolling = (
-            slip < max(c.slip_release * v_ref, 0.5 * c.slip_speed_min)
-            and -c.reference_deceleration < a_w < 0.0
-        )
-        if braking and rolling and self._state in (APPLY, REFILL) and self._last_sync is None:
-            self._a_train += self._k_train * (-a_w - self._a_train)
-        if not braking:
-            self._tripped = False
-        if not c.enabled or self._tripped or not braking or v_ref < c.speed_min:
-            self._state, self._timer = APPLY, 0.0
-            self._reset_probe()
-            return APPLY, v_ref, slip, a_w
-        if self._probes:
-            probe = self._probe_step(v_own, a_w)
-            if probe is not None:
-                return probe, v_ref, slip, a_w
-        hold = slip > max(c.slip_hold * v_ref, c.slip_speed_min)
-        dump = slip > max(c.slip_dump * v_ref, 2.0 * c.slip_speed_min) or a_w < -c.decel_dump
-        release = (
-            slip < max(c.slip_release * v_ref, 0.5 * c.slip_speed_min) and a_w > -c.reference_deceleration
-        )
-        state = self._state
-        if state in (APPLY, REFILL):
-            new = DUMP if dump else HOLD if hold else state
-        elif state == HOLD:
-            running_away = (dump and a_w < 0.0) or a_w < -c.reference_deceleration
-            new = DUMP if running_away else REFILL if release else HOLD
-        else:  # DUMP
-            new = HOLD if (a_w > 0.0 or not hold) else DUMP
-        if new != state and (new == REFILL or state in (APPLY, REFILL)):
-            self._timer = 0.0
-        self._timer += dt
-        if new == REFILL and self._timer >= c.refill_time:
-            new, self._timer = APPLY, 0.0
-        elif new in (HOLD, DUMP) and self._timer >= c.release_time_max:
-            new, self._timer, self._tripped = APPLY, 0.0, True
-        self._state = new
-        return new, v_ref, slip, a_w
-
-    def _probe_step(self, v_own: float, a_w: float) -> int | None:
-        """The reference axle's probe (module docstring): the valve state while probing (dump,
-        then refill at its end), None when not probing."""
-        c, dt = self.config, self.dt
-        self._elapsed += dt
-        self._since_probe += dt
-        self._slid = self._slid or self._state in (HOLD, DUMP)
-        if self._probe is None:
-            if not (self._slid and self._since_probe >= c.probe_interval):
-                return None
-            self._probe = 0.0
-        self._probe += dt
-        shortest, longest = self._probe_times
-        if not ((self._probe >= shortest and a_w < 0.0) or self._probe >= longest):
-            self._state = DUMP
-            return DUMP
-        if self._last_sync is not None:  # the mean train deceleration between two probe ends
-            t_last, v_last = self._last_sync
-            self._a_train = min(
-                max((v_last - v_own) / (self._elapsed - t_last), 0.0), c.reference_deceleration
-            )
-        self._last_sync = (self._elapsed, v_own)
-        self._probe, self._since_probe, self._slid = None, 0.0, False
-        self._state, self._timer = REFILL, 0.0
-        return REFILL
+        return wsp_step(self.params, self.state, braking, wheel_speeds)
