@@ -350,6 +350,12 @@ DELAYS: tuple[str, ...] = ("applied_torque_full", "contact_power", "relative_sli
 ROW_LENGTH = 2 + len(PER_WHEELSET) * N_WHEELSETS + len(TRAIN)
 
 
+def at_standstill(config: HilConfig, pressure_demand: float, velocity: float) -> bool:
+    """A braking run has ended: the brake demanded (``pressure_demand`` [bar] > 0) and the train
+    slower than ``standstill_speed`` (``velocity`` [m/s])."""
+    return pressure_demand > 0.0 and velocity < config.standstill_speed
+
+
 class HilDiagram:
     """The blocks of one vehicle (four wheelsets) wired as in Fig. 2 (module docstring).
 
@@ -572,5 +578,5 @@ class HilDiagram:
         self.rig.apply(roller_scaled, motor_scaled)
         mass_centre_acceleration = (sum(forces) + external) / self.train.total_mass
         row += (velocity, acceleration, position, external, mass_centre_acceleration, pressure_demand)
-        self.at_standstill = braking and velocity < self.config.standstill_speed
+        self.at_standstill = at_standstill(self.config, pressure_demand, velocity)
         return row

@@ -18,16 +18,16 @@ gradient and the recovery cells are configuration lookups; it takes the carbody 
 the powers of the previous tick only, so it may run before the kernel), the torque demand and
 the brake demand (any demand block, an FMU's too, are functions of ``t``).
 
-:func:`compiled_tick_for` tells why a diagram cannot be compiled (``None`` when it can): the
-braking system on (WSP and cylinders are not compiled), an identified inertia in the
-estimator, anti-skids or controllers that are not the built-in blocks (FMU blocks, user
-blocks). The simulation (:mod:`rollerrig.simulation`) then ticks the interpreted diagram and
-records the reason (:attr:`rollerrig.simulation.HilSimulation.tick_path`).
+:func:`compiled_tick_for` tells why a diagram cannot be compiled (``None`` when it can): an
+identified inertia in the estimator (the identifier is not compiled), anti-skids, controllers
+or WSPs that are not the built-in blocks (FMU blocks, user blocks). The simulation
+(:mod:`rollerrig.simulation`) then ticks the interpreted diagram and records the reason
+(:attr:`rollerrig.simulation.HilSimulation.tick_fallback`).
 
 Agreement: the kernel computes the same IEEE operations in the same order as the classes
 (no ``fastmath``); ``tests/test_compiled_tick.py`` compares every recorded signal of whole runs
-bit for bit. Errors: a non-finite measurement or a wheelset off the line make the kernel
-return a non-zero status before it changes any state, and the interpreted block then raises
+bit for bit. Errors: a non-finite measurement makes the kernel return a non-zero status before
+it changes any state, and the interpreted estimator then raises
 its own error.
 
 Numba caches the kernel under a stamp of this file only (:mod:`rollerrig.rig_model.kernel_cache`):
@@ -50,18 +50,20 @@ from numba.extending import overload, register_jitable
 from rollerrig.hil_blocks import (
     adhesion,
     antiskid,
+    brake,
     controller,
     estimator,
     multistate_filter,
     synchronous_canceller,
     virtual_train,
     wheelset,
+    wsp,
 )
 from rollerrig.hil_blocks.adhesion import adhesion_envelope, adhesion_mu_and_slope
 from rollerrig.hil_blocks.antiskid import AntiSkid, antiskid_step
-from rollerrig.hil_blocks.brake import APPLY
+from rollerrig.hil_blocks.brake import APPLY, cylinder_step, cylinder_torque
 from rollerrig.hil_blocks.controller import Controller, controller_linear_term, controller_step
-from rollerrig.hil_blocks.diagram import OMEGA_STICK, PER_WHEELSET, ROW_LENGTH, HilDiagram
+from rollerrig.hil_blocks.diagram import OMEGA_STICK, PER_WHEELSET, ROW_LENGTH, HilDiagram, at_standstill
 from rollerrig.hil_blocks.estimator import estimator_measure, estimator_torque
 from rollerrig.hil_blocks.multistate_filter import (
     MultiStateFilter,
@@ -72,6 +74,7 @@ from rollerrig.hil_blocks.multistate_filter import (
 from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, canceller_channel
 from rollerrig.hil_blocks.virtual_train import davis_force, train_step
 from rollerrig.hil_blocks.wheelset import wheelset_step
+from rollerrig.hil_blocks.wsp import Wsp, wsp_probe_step, wsp_reset_probe, wsp_step
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.rig_model.kernel_cache import flush_stale
 
@@ -79,12 +82,14 @@ from rollerrig.rig_model.kernel_cache import flush_stale
 BLOCK_MODULES = (
     adhesion,
     antiskid,
+    brake,
     controller,
     estimator,
     multistate_filter,
     synchronous_canceller,
     virtual_train,
     wheelset,
+    wsp,
 )
 
 #: The plain functions of the tick's blocks (and the helpers they call), made callable from
@@ -104,6 +109,11 @@ PLAIN_FUNCTIONS = (
     antiskid_step,
     controller_linear_term,
     controller_step,
+    wsp_reset_probe,
+    wsp_probe_step,
+    wsp_step,
+    cylinder_torque,
+    cylinder_step,
 )
 for _fn in PLAIN_FUNCTIONS:
     register_jitable(_fn)
@@ -192,17 +202,22 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
     as_params,
     as_state,
     ctl_params,
+    wsp_params,
+    wsp_state,
+    cyl_params,
+    cyl_state,
     row,
     torques,
 ):
-    """One tick of :meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick` with the brake off, on
-    the blocks' arrays (module docstring); ``torques`` receives the roller torques (row 0) and
-    the motor torques (row 1) [N m, scaled]. Returns the status (``OK``, ``BAD_MEASUREMENT``)."""
+    """One tick of :meth:`rollerrig.hil_blocks.diagram.HilDiagram.tick` on the blocks' arrays
+    (module docstring); ``torques`` receives the roller torques (row 0) and the motor torques
+    (row 1) [N m, scaled]. Returns the status (``OK``, ``BAD_MEASUREMENT``)."""
     n = meas.shape[1]
     for i in range(n):
         if not (math.isfinite(meas[0, i]) and math.isfinite(meas[2, i]) and math.isfinite(meas[1, i])):
             return BAD_MEASUREMENT
     r, phi_t, use_estimate, idle_brake_torque = consts[0], consts[1], consts[2] != 0.0, consts[3]
+    braking_system, braking = consts[4] != 0.0, pressure_demand > 0.0
     w_hat = np.empty(n)
     torque_estimate = np.empty(n)
     t_hat = np.empty(n)
@@ -260,7 +275,11 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
         c_s, sliding, _, _, _ = antiskid_step(
             as_params[i], as_state[i], demand, omega_ws, omega_dot, velocity, acceleration
         )
-        c_brake = idle_brake_torque
+        if braking_system:
+            valve, v_ref, _, _ = wsp_step(wsp_params[i], wsp_state[i], braking, w_hat)
+            pressure, c_brake = cylinder_step(cyl_params[i], cyl_state[i], pressure_demand, valve)
+        else:  # what an empty cylinder in apply gives, without the blocks' cost
+            valve, v_ref, pressure, c_brake = APPLY, np.nan, 0.0, idle_brake_torque
         if omega_ws < OMEGA_STICK:  # a locked wheel: the friction brake only holds it
             c_brake = max(c_brake, t_sim * r)
         c_motor = c_s + c_brake
@@ -289,10 +308,10 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
             t_hat[i],
             relative_sliding,
             mu[0, i],
-            0.0,
+            pressure,
             c_brake,
-            float(APPLY),
-            np.nan,
+            float(valve),
+            v_ref,
         )
         k = 2 + i * _N_SIGNALS
         for j in range(_N_SIGNALS):
@@ -309,8 +328,8 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
 
 def compiled_tick_for(diagram: HilDiagram) -> str | None:
     """Why ``diagram`` must tick interpreted, or None when every block has a compiled form."""
-    if diagram.config.brake.enabled:
-        return "the braking system is on (WSP and brake cylinders have no compiled form)"
+    if not all(type(w) is Wsp for w in diagram.wsps):
+        return "a WSP is not the built-in block (FMU or user block)"
     if any(e.identifier is not None for e in diagram.estimators):
         return "the estimator identifies the inertia (the identifier has no compiled form)"
     if not all(type(a) is AntiSkid for a in diagram.antiskids):
@@ -353,6 +372,10 @@ class CompiledTick:
         self._as_params = np.array([a.params for a in d.antiskids])
         self._as_state = _share_rows(d.antiskids, "state")
         self._ctl_params = np.array([c.params for c in d.controllers])
+        self._wsp_params = np.array([w.params for w in d.wsps])
+        self._wsp_state = _share_rows(d.wsps, "state")
+        self._cyl_params = np.array([c.params for c in d.cylinders])
+        self._cyl_state = _share_rows(d.cylinders, "state")
         flt = d.filter
         empty2 = np.zeros((1, 1))
         if isinstance(flt, MultiStateFilter):
@@ -380,7 +403,9 @@ class CompiledTick:
             self._canc = (flt.params, rotors, n_rotors, x, rate)
         train = d.train
         self._train = (train._tick_matrix, train._zf, train._buf, np.array(train.params))  # noqa: SLF001
-        self._consts = np.array([d._radius, d.phi_T, float(d._use_estimate), d._idle_brake_torque])  # noqa: SLF001
+        self._consts = np.array(
+            [d._radius, d.phi_T, float(d._use_estimate), d._idle_brake_torque, float(d._braking_system)]  # noqa: SLF001
+        )
         self._meas = np.zeros((3, n))
         self._mu = np.zeros((2, n))
         self._row = np.zeros(ROW_LENGTH)
@@ -409,6 +434,10 @@ class CompiledTick:
             self._as_params,
             self._as_state,
             self._ctl_params,
+            self._wsp_params,
+            self._wsp_state,
+            self._cyl_params,
+            self._cyl_state,
             self._row,
             self._torques,
         )
@@ -431,7 +460,9 @@ class CompiledTick:
             raise ValueError(f"CompiledTick: status {status} at t = {t}")
         roller, motor = self._torques.tolist()
         d.rig.apply(roller, motor)
-        return self._row.tolist()
+        row = self._row.tolist()
+        d.at_standstill = at_standstill(d.config, pressure_demand, row[_TRAIN_AT])
+        return row
 
 
 def _copies(arguments: tuple) -> list:

@@ -16,6 +16,7 @@ import pytest
 
 from rollerrig.compiled_tick import PLAIN_FUNCTIONS, CompiledTick, compiled_tick_for
 from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
+from rollerrig.hil_blocks.controller import Controller, ControllerConfig
 from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
 from rollerrig.hil_blocks.wheelset import WheelsetBlock, WheelsetBlockConfig, wheelset_step
 from rollerrig.rig_model.base.rig import load_rig
@@ -62,6 +63,17 @@ def test_compiled_tick_gives_the_interpreted_record_2d(name: str) -> None:
     _assert_same_record(compiled, interpreted)
 
 
+@pytest.mark.parametrize("name", ["braking_low_adhesion_smoke", "braking_adhesion_change_smoke"])
+def test_compiled_tick_gives_the_interpreted_braking_record_2d(name: str) -> None:
+    """WSP (every valve state, the reference axle's probe), cylinders, patches, the stop at standstill."""
+    sim_c, compiled = _record(name, ["backend=2d"], compiled=True)
+    sim_i, interpreted = _record(name, ["backend=2d"], compiled=False)
+    assert sim_c.tick_path == "compiled"
+    assert sim_c.stopped_at_standstill and sim_i.stopped_at_standstill
+    assert set(np.unique(interpreted["wsp_state"])) == {0.0, 1.0, 2.0, 3.0}
+    _assert_same_record(compiled, interpreted)
+
+
 def test_compiled_tick_gives_the_interpreted_record_3d() -> None:
     overrides = ["duration=0.3", "metrics.window=[0.1, 0.3]", "hil.torque_demand.delay=0.0"]
     sim_c, compiled = _record("scenario2_imbalance_synchronous_smoke", overrides, compiled=True)
@@ -87,15 +99,20 @@ def test_live_changes_reach_the_compiled_tick() -> None:
     assert records[0]["mu_available"][-1, 0] == pytest.approx(0.08)
 
 
-def test_braking_and_identified_inertia_fall_back_with_their_reason() -> None:
-    sim = HilSimulation(load_scenario("braking_low_adhesion_smoke", ["backend=2d"]))
+def test_identified_inertia_and_user_blocks_fall_back_with_their_reason() -> None:
+    sim = HilSimulation(load_scenario("scenario2_imbalance_robust_smoke", ["backend=2d"]))
     assert sim.tick_path == "interpreted"
-    assert "braking system" in sim.tick_fallback
+    assert "identifies the inertia" in sim.tick_fallback
     rigs = VirtualRigSet(VirtualRollerRigConfig(), VEHICLE, RIG, 1e-3, count=4)
     diagram = HilDiagram(HilConfig(estimator={"inertia": "identified"}), VEHICLE, RIG, rigs)
-    assert "identifies the inertia" in compiled_tick_for(diagram)
     with pytest.raises(ValueError, match="identifies the inertia"):
         CompiledTick(diagram)
+    own = [Controller(ControllerConfig(), VEHICLE, RIG, 1e-3) for _ in range(4)]
+    subclassed = [type("MyController", (Controller,), {})(ControllerConfig(), VEHICLE, RIG, 1e-3)] * 4
+    assert compiled_tick_for(HilDiagram(HilConfig(), VEHICLE, RIG, rigs, controllers=own)) is None
+    assert "controller" in compiled_tick_for(
+        HilDiagram(HilConfig(), VEHICLE, RIG, rigs, controllers=subclassed)
+    )
 
 
 def test_a_non_finite_measurement_raises_the_estimators_error() -> None:
