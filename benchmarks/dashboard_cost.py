@@ -278,7 +278,7 @@ def main() -> None:
     parser.add_argument("--memory-times", type=float, nargs="+", default=[60.0, 600.0])
     add_quick_flag(parser)
     args = apply_quick(
-        parser.parse_args(), backend="2d", sim_time=0.5, clients=[0, 1], repeat=1, memory_times=[1.0]
+        parser.parse_args(), backend="2d", sim_time=3.0, clients=[0, 1], repeat=1, memory_times=[1.0]
     )
     memory(args) if args.memory else speed(args)
 
