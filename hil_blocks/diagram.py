@@ -493,7 +493,9 @@ class HilDiagram:
         tick's row of signals (module docstring).
 
         The blocks run through their ``step_values`` (``step`` on plain floats, no input or output
-        records built per tick)."""
+        records built per tick), which call the blocks' plain step functions; the experiment
+        layer runs the same data flow on the same functions compiled
+        (:mod:`rollerrig.compiled_tick`, ``docs/architecture.md``)."""
         m = self.rig.measure()
         # the unit delays as floats: the torque the estimate reflects (held since the last tick),
         # the contact powers, the relative sliding and the axle loads of the previous tick

@@ -9,6 +9,7 @@ signal bit for bit (no fastmath; the canceller's amplitude is ``sqrt(a^2 + b^2)`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -74,10 +75,32 @@ def test_compiled_tick_gives_the_interpreted_braking_record_2d(name: str) -> Non
     _assert_same_record(compiled, interpreted)
 
 
-def test_compiled_tick_gives_the_interpreted_record_3d() -> None:
+def test_the_cancellers_general_branch_two_rotors_two_harmonics() -> None:
+    """Rollers of 1.5 times the wheel's radius (two rotors per channel) and two harmonics: the
+    canceller's loops, not its written-out default."""
+    runs = []
+    for compiled in (True, False):
+        scenario = load_scenario(
+            "scenario2_imbalance_synchronous_smoke",
+            ["backend=2d", "hil.filter.harmonics=2", "duration=1.0", "metrics.window=[0.5, 1.0]"],
+        )
+        roller = scenario.rig.roller.model_copy(update={"radius": 1.5 * scenario.rig.roller.radius})
+        scenario = dataclasses.replace(scenario, rig=scenario.rig.model_copy(update={"roller": roller}))
+        sim = HilSimulation(scenario, compiled_tick=compiled)
+        assert all(len(rotors) == 2 for rotors in sim.diagram.filter._rotors)  # noqa: SLF001
+        assert sim.tick_path == ("compiled" if compiled else "interpreted")
+        runs.append(sim.run(progress=False))
+    _assert_same_record(*runs)
+    assert np.all(np.abs(runs[1]["disturbance_filtered_full"][500:]) > 0.0)
+
+
+@pytest.mark.parametrize(
+    "name", ["scenario2_imbalance_synchronous_smoke", "scenario2_imbalance_filter_smoke"]
+)
+def test_compiled_tick_gives_the_interpreted_record_3d(name: str) -> None:
     overrides = ["duration=0.3", "metrics.window=[0.1, 0.3]", "hil.torque_demand.delay=0.0"]
-    sim_c, compiled = _record("scenario2_imbalance_synchronous_smoke", overrides, compiled=True)
-    _, interpreted = _record("scenario2_imbalance_synchronous_smoke", overrides, compiled=False)
+    sim_c, compiled = _record(name, overrides, compiled=True)
+    _, interpreted = _record(name, overrides, compiled=False)
     assert sim_c.model is not None and sim_c.tick_path == "compiled"
     _assert_same_record(compiled, interpreted)
 
