@@ -15,7 +15,13 @@ import math
 import numpy as np
 import pytest
 
-from rollerrig.compiled_tick import PLAIN_FUNCTIONS, CompiledTick, compiled_tick_for
+from rollerrig.compiled_tick import (
+    BLOCK_MODULES,
+    PLAIN_FUNCTIONS,
+    CompiledTick,
+    compiled_tick_for,
+    flush_stale_kernel,
+)
 from rollerrig.hil_blocks.adhesion import AdhesionConfig, AdhesionLaw
 from rollerrig.hil_blocks.controller import Controller, ControllerConfig
 from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
@@ -166,3 +172,11 @@ def test_the_plain_functions_run_interpreted() -> None:
     )
     assert ws.step_values(2000.0, 69.0, 1.1e5) == by_hand
     assert ws.state[0] == twin.state[0] > 150.0  # the motor torque speeds the wheel up
+
+
+def test_every_compiled_function_stamps_the_kernel_cache() -> None:
+    """numba stamps the cached kernel with compiled_tick.py only: every module a plain function
+    comes from must be among the sources whose change flushes it (rollerrig.rig_model.kernel_cache)."""
+    assert {fn.__module__ for fn in PLAIN_FUNCTIONS} <= {m.__name__ for m in BLOCK_MODULES}
+    flush_stale_kernel()  # stamps the sources (a fresh cache: flushes it once)
+    assert flush_stale_kernel() is False  # the sources unchanged since: nothing to flush
