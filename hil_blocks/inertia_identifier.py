@@ -61,6 +61,7 @@ from typing import Annotated
 from pydantic import Field, model_validator
 from scipy import signal
 
+from rollerrig.hil_blocks.block import Floats, MutableFloats
 from rollerrig.rig_model.base.config import StrictModel
 
 
@@ -85,6 +86,40 @@ class InertiaIdentifierConfig(StrictModel):
         return self
 
 
+def identifier_bandpass(params: Floats, state: MutableFloats, first: int, value: float) -> float:
+    """One sample through the regression's cascade of biquads (direct form II transposed), the
+    states ``state[first:first + 2 n]``; ``params`` as :attr:`InertiaIdentifier.params`."""
+    for k in range(int(params[3])):
+        c, z = 4 + 5 * k, first + 2 * k
+        out = params[c] * value + state[z]
+        state[z] = params[c + 1] * value - params[c + 3] * out + state[z + 1]
+        state[z + 1] = params[c + 2] * value - params[c + 4] * out
+        value = out
+    return value
+
+
+def identifier_step(
+    params: Floats,
+    state: MutableFloats,
+    reference_torque_full: float,
+    tangential_torque_full: float,
+    dw_hat: float,
+) -> float:
+    """One step of the identification (module docstring) on plain floats: ``params = [R, J_min,
+    J_max, n, b0, b1, b2, a1, a2 per section...]`` (:attr:`InertiaIdentifier.params`), ``state =
+    [J, P, states of the two band-passes...]`` (updated in place). Returns the inertia held for
+    this tick's estimate. The one copy of the maths: the class and the compiled tick
+    (:mod:`rollerrig.compiled_tick`) call it."""
+    held, p = state[0], state[1]
+    n = int(params[3])
+    yf = identifier_bandpass(params, state, 2, reference_torque_full - tangential_torque_full)
+    xf = identifier_bandpass(params, state, 2 + 2 * n, dw_hat)
+    gain = p * xf / (xf * xf * p + params[0])
+    state[0] = min(params[2], max(params[1], held + gain * (yf - held * xf)))
+    state[1] = (1.0 - gain * xf) * p
+    return held
+
+
 class InertiaIdentifier:
     """Scalar Kalman filter of the wheelset spin inertia (module docstring), full scale."""
 
@@ -105,39 +140,28 @@ class InertiaIdentifier:
         self.dt = dt
         self.nominal_inertia_full = nominal_inertia_full
         sos = signal.butter(2, [lo, hi], btype="bandpass", fs=1.0 / dt, output="sos")
-        self._sections = [tuple(float(v) for v in (*row[:3], *row[4:])) for row in sos]  # b0 b1 b2 a1 a2
-        self._r = config.residual_std_full**2
         spread = 3.0 * config.prior_std
-        self._bounds = ((1.0 - spread) * nominal_inertia_full, (1.0 + spread) * nominal_inertia_full)
+        bounds = ((1.0 - spread) * nominal_inertia_full, (1.0 + spread) * nominal_inertia_full)
+        sections = [float(v) for row in sos for v in (*row[:3], *row[4:])]  # b0 b1 b2 a1 a2 each
+        self.params = (config.residual_std_full**2, *bounds, float(len(sos)), *sections)
+        """The parameters of :func:`identifier_step`."""
+        self.state = [0.0] * (2 + 4 * len(sos))
+        """The state of :func:`identifier_step`: ``J``, ``P``, the regression's filter states."""
         self.reset()
+
+    @property
+    def inertia_full(self) -> float:
+        """The identified ``J_w`` [kg m^2, full scale] of the next estimate."""
+        return self.state[0]
 
     def reset(self) -> None:
         """Back to the prior: ``J = J_nominal``, filters at rest."""
-        self.inertia_full = self.nominal_inertia_full
-        self._p = (self.config.prior_std * self.nominal_inertia_full) ** 2
-        self._zy = [[0.0, 0.0] for _ in self._sections]
-        self._zx = [[0.0, 0.0] for _ in self._sections]
-
-    def _bandpass(self, value: float, states: list[list[float]]) -> float:
-        """One sample through the cascade of biquads (direct form II transposed)."""
-        for (b0, b1, b2, a1, a2), z in zip(self._sections, states, strict=True):
-            out = b0 * value + z[0]
-            z[0] = b1 * value - a1 * out + z[1]
-            z[1] = b2 * value - a2 * out
-            value = out
-        return value
+        p0 = (self.config.prior_std * self.nominal_inertia_full) ** 2
+        self.state[:] = [self.nominal_inertia_full, p0] + [0.0] * (len(self.state) - 2)
 
     def step_values(
         self, reference_torque_full: float, tangential_torque_full: float, dw_hat: float
     ) -> float:
         """The inertia [kg m^2, full scale] for this tick's estimate (held since the last tick),
         then one update from ``C_ref`` [N m], ``T_hat r`` [N m] and ``dw_hat`` [rad/s^2]."""
-        held = self.inertia_full
-        yf = self._bandpass(reference_torque_full - tangential_torque_full, self._zy)
-        xf = self._bandpass(dw_hat, self._zx)
-        p = self._p
-        gain = p * xf / (xf * xf * p + self._r)
-        lo, hi = self._bounds
-        self.inertia_full = min(hi, max(lo, held + gain * (yf - held * xf)))
-        self._p = (1.0 - gain * xf) * p
-        return held
+        return identifier_step(self.params, self.state, reference_torque_full, tangential_torque_full, dw_hat)

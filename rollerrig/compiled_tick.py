@@ -18,9 +18,8 @@ gradient and the recovery cells are configuration lookups; it takes the carbody 
 the powers of the previous tick only, so it may run before the kernel), the torque demand and
 the brake demand (any demand block, an FMU's too, are functions of ``t``).
 
-:func:`compiled_tick_for` tells why a diagram cannot be compiled (``None`` when it can): an
-identified inertia in the estimator (the identifier is not compiled), anti-skids, controllers
-or WSPs that are not the built-in blocks (FMU blocks, user blocks). The simulation
+:func:`compiled_tick_for` tells why a diagram cannot be compiled (``None`` when it can):
+anti-skids, controllers or WSPs that are not the built-in blocks (FMU blocks, user blocks). The simulation
 (:mod:`rollerrig.simulation`) then ticks the interpreted diagram and records the reason
 (:attr:`rollerrig.simulation.HilSimulation.tick_fallback`).
 
@@ -53,6 +52,7 @@ from rollerrig.hil_blocks import (
     brake,
     controller,
     estimator,
+    inertia_identifier,
     multistate_filter,
     synchronous_canceller,
     virtual_train,
@@ -65,6 +65,7 @@ from rollerrig.hil_blocks.brake import APPLY, cylinder_step, cylinder_torque
 from rollerrig.hil_blocks.controller import Controller, controller_linear_term, controller_step
 from rollerrig.hil_blocks.diagram import OMEGA_STICK, PER_WHEELSET, ROW_LENGTH, HilDiagram, at_standstill
 from rollerrig.hil_blocks.estimator import estimator_measure, estimator_torque
+from rollerrig.hil_blocks.inertia_identifier import identifier_bandpass, identifier_step
 from rollerrig.hil_blocks.multistate_filter import (
     MultiStateFilter,
     bank_channel,
@@ -85,6 +86,7 @@ BLOCK_MODULES = (
     brake,
     controller,
     estimator,
+    inertia_identifier,
     multistate_filter,
     synchronous_canceller,
     virtual_train,
@@ -100,6 +102,8 @@ PLAIN_FUNCTIONS = (
     wheelset_step,
     estimator_measure,
     estimator_torque,
+    identifier_bandpass,
+    identifier_step,
     sos_bank_tick,
     select_band,
     bank_channel,
@@ -183,6 +187,8 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
     delays,
     est_params,
     est_state,
+    id_params,
+    id_state,
     filter_kind,
     bank_enabled,
     bank,
@@ -217,7 +223,7 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
         if not (math.isfinite(meas[0, i]) and math.isfinite(meas[2, i]) and math.isfinite(meas[1, i])):
             return BAD_MEASUREMENT
     r, phi_t, use_estimate, idle_brake_torque = consts[0], consts[1], consts[2] != 0.0, consts[3]
-    braking_system, braking = consts[4] != 0.0, pressure_demand > 0.0
+    braking_system, braking, identified = consts[4] != 0.0, pressure_demand > 0.0, consts[5] != 0.0
     w_hat = np.empty(n)
     torque_estimate = np.empty(n)
     t_hat = np.empty(n)
@@ -226,7 +232,11 @@ def _tick(  # noqa: PLR0913, PLR0915 (the diagram's wiring, one argument per arr
             est_params[i], est_state[i], meas[0, i], meas[2, i]
         )
         w_hat[i] = w
-        torque_estimate[i] = estimator_torque(tangential_torque, est_params[i, 10], dw)
+        if identified:
+            inertia = identifier_step(id_params[i], id_state[i], delays[0, i], tangential_torque, dw)
+        else:
+            inertia = est_params[i, 10]
+        torque_estimate[i] = estimator_torque(tangential_torque, inertia, dw)
     filtered = np.empty((n, 5))
     if filter_kind == BANK:
         b0, b1, b2, a1, a2, z1, z2, v, tmp = bank
@@ -330,8 +340,6 @@ def compiled_tick_for(diagram: HilDiagram) -> str | None:
     """Why ``diagram`` must tick interpreted, or None when every block has a compiled form."""
     if not all(type(w) is Wsp for w in diagram.wsps):
         return "a WSP is not the built-in block (FMU or user block)"
-    if any(e.identifier is not None for e in diagram.estimators):
-        return "the estimator identifies the inertia (the identifier has no compiled form)"
     if not all(type(a) is AntiSkid for a in diagram.antiskids):
         return "an anti-skid is not the built-in block (FMU or user block)"
     if not all(type(c) is Controller for c in diagram.controllers):
@@ -366,6 +374,12 @@ class CompiledTick:
             [np.append(e.params, e.wheelset_inertia_full) for e in d.estimators]
         )  # the nominal inertia appended
         self._est_state = _share_rows(d.estimators, "state")
+        identifiers = [e.identifier for e in d.estimators if e.identifier is not None]
+        if identifiers:
+            self._id_params = np.array([i.params for i in identifiers])
+            self._id_state = _share_rows(identifiers, "state")
+        else:
+            self._id_params = self._id_state = np.zeros((n, 1))
         self._ws_params = np.array([w.params for w in d.wheelsets])
         self._ws_state = _share_rows(d.wheelsets, "state")
         self._laws = _share_rows([w.law for w in d.wheelsets], "params")
@@ -404,7 +418,14 @@ class CompiledTick:
         train = d.train
         self._train = (train._tick_matrix, train._zf, train._buf, np.array(train.params))  # noqa: SLF001
         self._consts = np.array(
-            [d._radius, d.phi_T, float(d._use_estimate), d._idle_brake_torque, float(d._braking_system)]  # noqa: SLF001
+            [
+                d._radius,  # noqa: SLF001
+                d.phi_T,
+                float(d._use_estimate),  # noqa: SLF001
+                d._idle_brake_torque,  # noqa: SLF001
+                float(d._braking_system),  # noqa: SLF001
+                float(bool(identifiers)),
+            ]
         )
         self._meas = np.zeros((3, n))
         self._mu = np.zeros((2, n))
@@ -422,6 +443,8 @@ class CompiledTick:
             self.diagram.delays,
             self._est_params,
             self._est_state,
+            self._id_params,
+            self._id_state,
             self._kind,
             bank_enabled,
             self._bank,

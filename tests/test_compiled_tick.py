@@ -70,6 +70,15 @@ def test_compiled_tick_gives_the_interpreted_record_2d(name: str) -> None:
     _assert_same_record(compiled, interpreted)
 
 
+def test_compiled_tick_gives_the_interpreted_record_with_the_identified_inertia() -> None:
+    sim_c, compiled = _record("scenario2_imbalance_robust_smoke", ["backend=2d"], compiled=True)
+    _, interpreted = _record("scenario2_imbalance_robust_smoke", ["backend=2d"], compiled=False)
+    estimator = sim_c.diagram.estimators[0]
+    assert sim_c.tick_path == "compiled" and estimator.identifier is not None
+    assert estimator.inertia_full != estimator.wheelset_inertia_full  # it identified something
+    _assert_same_record(compiled, interpreted)
+
+
 @pytest.mark.parametrize("name", ["braking_low_adhesion_smoke", "braking_adhesion_change_smoke"])
 def test_compiled_tick_gives_the_interpreted_braking_record_2d(name: str) -> None:
     """WSP (every valve state, the reference axle's probe), cylinders, patches, the stop at standstill."""
@@ -128,20 +137,15 @@ def test_live_changes_reach_the_compiled_tick() -> None:
     assert records[0]["mu_available"][-1, 0] == pytest.approx(0.08)
 
 
-def test_identified_inertia_and_user_blocks_fall_back_with_their_reason() -> None:
-    sim = HilSimulation(load_scenario("scenario2_imbalance_robust_smoke", ["backend=2d"]))
-    assert sim.tick_path == "interpreted"
-    assert "identifies the inertia" in sim.tick_fallback
+def test_user_blocks_fall_back_with_their_reason() -> None:
     rigs = VirtualRigSet(VirtualRollerRigConfig(), VEHICLE, RIG, 1e-3, count=4)
-    diagram = HilDiagram(HilConfig(estimator={"inertia": "identified"}), VEHICLE, RIG, rigs)
-    with pytest.raises(ValueError, match="identifies the inertia"):
-        CompiledTick(diagram)
     own = [Controller(ControllerConfig(), VEHICLE, RIG, 1e-3) for _ in range(4)]
     subclassed = [type("MyController", (Controller,), {})(ControllerConfig(), VEHICLE, RIG, 1e-3)] * 4
     assert compiled_tick_for(HilDiagram(HilConfig(), VEHICLE, RIG, rigs, controllers=own)) is None
-    assert "controller" in compiled_tick_for(
-        HilDiagram(HilConfig(), VEHICLE, RIG, rigs, controllers=subclassed)
-    )
+    diagram = HilDiagram(HilConfig(), VEHICLE, RIG, rigs, controllers=subclassed)
+    assert "controller" in compiled_tick_for(diagram)
+    with pytest.raises(ValueError, match="controller is not the built-in block"):
+        CompiledTick(diagram)
 
 
 def test_a_non_finite_measurement_raises_the_estimators_error() -> None:
