@@ -1,4 +1,5 @@
-"""Compile (or load from numba's cache) every contact kernel once, before the tests run.
+"""Compile (or load from numba's cache) every contact kernel and the HIL tick's once, before the
+tests run.
 
 ``make test`` runs ``python tests/warm_kernels.py`` before pytest, so that with a cold cache the
 compilation (~25 s on 2 cores) happens once instead of in whichever test, or pytest-xdist
@@ -37,8 +38,23 @@ def warm() -> float:
     rig = RigContact(WHEEL, Mirrored(WHEEL), ROLLER, Mirrored(ROLLER), material, 0.3, 5e3, 0.15, 0.15, axes)
     state = (np.array([[0.26, 0.0, R_WHEEL], [-0.26, 0.0, R_WHEEL]]), np.stack([np.eye(3)] * 2))
     rig.evaluate(*state, np.zeros((2, 3)), np.array([[0.0, 150.0, 0.0]] * 2), np.array([-150.0, -150.0]))
+    _warm_compiled_tick()
     return time.perf_counter() - start
 
 
+def _warm_compiled_tick() -> None:
+    """The HIL tick's kernel (rollerrig.compiled_tick): a CompiledTick loads or compiles it when built."""
+    from contact_cases import RIG
+
+    from rollerrig.compiled_tick import CompiledTick
+    from rollerrig.hil_blocks.diagram import HilConfig, HilDiagram
+    from rollerrig.rig_model.base.vehicle import load_vehicle
+    from rollerrig.rig_model.virtual_rig import VirtualRigSet, VirtualRollerRigConfig
+
+    vehicle = load_vehicle("vehicles/manchester_wagon.toml")
+    rigs = VirtualRigSet(VirtualRollerRigConfig(), vehicle, RIG, 1e-3, count=4)
+    CompiledTick(HilDiagram(HilConfig(), vehicle, RIG, rigs))
+
+
 if __name__ == "__main__":
-    print(f"contact kernels ready in {warm():.1f} s")
+    print(f"contact kernels and the HIL tick's kernel ready in {warm():.1f} s")
