@@ -53,10 +53,14 @@ def full_3d_scenarios() -> list[str]:
 
 
 def run(
-    name: str, sim_time: float | None, solver: str | None = None, overrides: list[str] | None = None
+    name: str,
+    sim_time: float | None,
+    solver: str | None = None,
+    overrides: list[str] | None = None,
+    compiled_tick: bool = True,
 ) -> dict[str, object]:
     scenario = load_scenario(name, [*(overrides or []), *([f'solver.kind="{solver}"'] if solver else [])])
-    sim = HilSimulation(scenario)
+    sim = HilSimulation(scenario, compiled_tick=compiled_tick)
     model = sim.model
     diagram_tick = sim.diagram_tick
     stamps: list[float] = []
@@ -120,6 +124,11 @@ def main() -> None:
     parser.add_argument("--solver", choices=("implicit", "explicit", "variable"), help="override solver.kind")
     parser.add_argument("--2d", dest="also_2d", action="store_true", help="also the RTF on the 2D backend")
     parser.add_argument(
+        "--interpreted-tick",
+        action="store_true",
+        help="tick the interpreted diagram (the compiled tick's reference)",
+    )
+    parser.add_argument(
         "--set",
         dest="overrides",
         action="append",
@@ -136,7 +145,7 @@ def main() -> None:
         f"{'us/eval':>7s} {'us/tick':>7s}"
     )
     for name in names:
-        r = run(name, args.sim_time, args.solver, args.overrides)
+        r = run(name, args.sim_time, args.solver, args.overrides, not args.interpreted_tick)
         cause = " (the first tick)" if r["worst_tick"] == 0 else ""
         cause += f" ({r['gc_in_worst']} gc run(s) in it)" if r["gc_in_worst"] else ""
         print(
