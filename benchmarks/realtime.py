@@ -17,7 +17,8 @@ runs the scenario as shipped (``--sim-time``: only its first S seconds) and prin
   callbacks, the rear 2D rigs, recording);
 * with ``--2d``, the RTF of the same scenario on the 2D backend; ``--solver`` overrides the
   scenario's ``solver.kind`` (e.g. the implicit reference); ``--set`` overrides any scenario
-  value (e.g. ``devices.kind="realistic"``, ``docs/devices.md``).
+  value (e.g. ``devices.kind="realistic"``, ``docs/devices.md``); ``--interpreted-tick`` ticks
+  the interpreted diagram instead of the compiled tick (that lever's A/B).
 
 A real HIL cares about the worst period: the max is reported as measured, with the cause when it
 is known (the first period is marked; the compiled rig kernel's first call, ~20 ms while numba
