@@ -163,7 +163,10 @@ def test_ctrl_c_saves_what_was_computed(tmp_path: Path) -> None:
         str(out),
         "--quiet",
         "--no-plots",
-        *_sets(["backend=2d", "duration=600", "metrics.window=[0.0, 600.0]"]),
+        # a line long enough for the whole 600 s at 69 m/s: the run must still be running at the
+        # Ctrl-C, not stopped by the train leaving the default 10 km line (145 s, which the 2D
+        # run with the compiled tick can simulate within the 3 s)
+        *_sets(["backend=2d", "duration=600", "metrics.window=[0.0, 600.0]", "hil.line.length=100000"]),
     ]
     proc = subprocess.Popen(
         cmd,
