@@ -116,7 +116,7 @@ class AdhesionLaw:
     """``mu(delta)``: Johnson-Vermeulen micro-slip + Polach-type fall to dynamic friction.
 
     The class holds the validated parameters in :attr:`params` (``[mu_static, mu_dynamic,
-    delta_peak, delta_decay]``, the array :func:`adhesion_mu_and_slope` takes);
+    delta_peak, delta_decay]``, the list :func:`adhesion_mu_and_slope` takes);
     :meth:`set_levels` moves the friction levels (the virtual rail's available adhesion,
     :mod:`rollerrig.hil_blocks.rail_adhesion`), the shape (``delta_peak``, ``delta_decay``) stays.
     """

@@ -92,7 +92,7 @@ def antiskid_step(
     velocity: float,
     acceleration: float,
 ) -> tuple[float, int, float, float, float]:
-    """One step of the anti-skid (module docstring) on plain floats and arrays: ``params = [r,
+    """One step of the anti-skid (module docstring) on plain floats and sequences of floats: ``params = [r,
     dt, speed_threshold, speed_release, acceleration_threshold, acceleration_release,
     rate_down, rate_up, torque_max]`` (:attr:`AntiSkid.params`), ``state = [sliding, L]``
     (updated in place). Returns the fields of :class:`AntiSkidOutput`. The one copy of the

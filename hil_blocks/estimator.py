@@ -123,7 +123,7 @@ def differentiator_coefficients(config: EstimatorConfig, dt: float) -> tuple[np.
 def estimator_measure(
     params: Floats, state: MutableFloats, roller_speed: float, support_force_scaled: float
 ) -> tuple[float, float, float, float]:
-    """The estimator's sensor side on plain floats and arrays: ``(w_hat, dw_hat, T_hat r,
+    """The estimator's sensor side on plain floats and sequences of floats: ``(w_hat, dw_hat, T_hat r,
     T_hat)`` [rad/s, rad/s^2, N m, N; full scale] from the measured roller speed and scaled
     support force (module docstring); one DF2T step of the differentiator, which starts in
     steady state at the first ``w_hat``. ``params = [kappa, phi_F, r, b0, b1, b2, a1, a2, zi0,

@@ -86,7 +86,7 @@ def wheelset_step(
     velocity: float,
     axle_load_full: float,
 ) -> tuple[float, float, float, float, float]:
-    """One step of the wheelset block (module docstring) on plain floats and arrays:
+    """One step of the wheelset block (module docstring) on plain floats and sequences of floats:
     ``params = [r, J, dt, omega_max]`` (:attr:`WheelsetBlock.params`), ``law`` the adhesion
     law's :attr:`rollerrig.hil_blocks.adhesion.AdhesionLaw.params`, ``state = [w]`` (updated in
     place). Returns ``(omega, tangential_force_full, omega_dot, relative_sliding, mu)``. The one
