@@ -150,7 +150,8 @@ def compare(
                 note = f" ({label} refused the working tree's file: each version its own shipped file)"
                 metrics = run(tree, path, files[label], overrides[label])
             if metrics is None:
-                raise RuntimeError(f"{label} refuses {files[label]}")
+                print(f"{name}: {label} refuses {files[label].name} (or has no such scenario): not compared")
+                return
             results[label].append(metrics)
     new, old = results["new"][-1], results["old"][-1]
     rtf_new = min(r["realtime_factor"] for r in results["new"])

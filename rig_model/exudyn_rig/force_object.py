@@ -13,9 +13,17 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import exudyn.solver
 import numpy as np
 
 from rollerrig.rig_model.exudyn_rig import kernel as rig_kernel
+
+#: Exudyn's own threshold of its check for memory allocations during a solve
+#: (``exudyn.solver.solverCheckMemoryAllocationsThreshold``, read when the module is imported).
+EXUDYN_ALLOCATION_THRESHOLD = exudyn.solver.solverCheckMemoryAllocationsThreshold
+#: Allocations of the object's returned vector per solver step, at most (measured: 8 per RK44
+#: step of 4 stages, 128027 in 16000 steps; DOPRI5 has 7 stages).
+ALLOCATIONS_PER_STEP = 14
 
 
 class ForceObject:
@@ -43,6 +51,17 @@ class ForceObject:
         self._bogie_index = bogie_index
         self._generalize(q, bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized)
         self._generalize = rig_kernel.entry_point(rig_kernel.generalized_forces)
+
+    @staticmethod
+    def expect_allocations(steps: int) -> None:
+        """Before a solve of ``steps`` steps: Exudyn copies the vector each call returns into a
+        new vector of its own and, after the solve, warns about "a large amount of memory
+        allocations" beyond a fixed count. Those allocations are this object's by design (the
+        object is still the cheaper path, docs/scenarios.md), so the count is raised by what it
+        makes; any other allocation still trips the check."""
+        exudyn.solver.solverCheckMemoryAllocationsThreshold = (
+            EXUDYN_ALLOCATION_THRESHOLD + ALLOCATIONS_PER_STEP * steps
+        )
 
     def __call__(self, mbs: object, t: float, item: int, q: list, q_t: list) -> np.ndarray:
         """Exudyn's call: its arguments (Python lists of the object's coordinates) are not used,

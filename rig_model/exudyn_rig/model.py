@@ -202,6 +202,8 @@ class RigModel(RigViews):
         ti.endTime = t_end
         ti.numberOfSteps = max(1, round(span / self.config.solver.step))
         self._step = None if self.config.solver.kind == "variable" else span / ti.numberOfSteps
+        if self._force_object is not None:
+            self._force_object.expect_allocations(ti.numberOfSteps)
         try:
             ok = self.mbs.SolveDynamic(
                 self._settings, solverType=SOLVERS[self.config.solver.kind], updateInitialValues=True
