@@ -141,32 +141,8 @@ def _bisect_right(a, x):  # noqa: ANN001, ANN202 (numba's overload protocol)
     return impl
 
 
-#: The per-wheelset signals in the order :func:`_tick` writes them (the row's, checked at import).
-_KERNEL_ORDER = (
-    "torque_real_full",
-    "torque_estimated_full",
-    "torque_filtered_full",
-    "disturbance_filtered_full",
-    "disturbance_amplitude_full",
-    "disturbance_phase",
-    "omega_ws",
-    "omega_hat",
-    "speed_error",
-    "sliding",
-    "band",
-    "axle_load_full",
-    "roller_torque_scaled",
-    "tangential_force_sim_full",
-    "tangential_force_est_full",
-    "relative_sliding",
-    "mu_available",
-    "brake_pressure",
-    "brake_torque_full",
-    "wsp_state",
-    "wsp_reference_speed",
-)
-if _KERNEL_ORDER != PER_WHEELSET:
-    raise ImportError("rollerrig.compiled_tick: the kernel's row order differs from diagram.PER_WHEELSET")
+# the kernel writes each wheelset's signals in the order of PER_WHEELSET (tests/test_compiled_tick.py
+# compares every recorded column with the interpreted tick's)
 _N_SIGNALS = len(PER_WHEELSET)
 _TRAIN_AT = 2 + _N_SIGNALS * N_WHEELSETS
 BANK, CANCELLER = 0, 1

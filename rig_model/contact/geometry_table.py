@@ -7,12 +7,14 @@
 direction, with the longitudinal offset 0 and the vertical offset at which the upright wheel
 touches the roller (:func:`touching_height`). A table belongs to its profiles: the rig model
 builds it with its :class:`rollerrig.rig_model.contact.rig_pairs.RigContact`, so any profile
-change builds a new one. Cost: about 0.1 s per profile pair for the default range (measured by
-``benchmarks/contact.py``).
+change builds a new one. Cost: about 0.3 s per profile pair for the default range; a process
+keeps the tables of its last profile pairs (:data:`KEPT_TABLES`), so the models it builds again
+on the same profiles (a campaign's runs, a test session) build none.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -95,10 +97,26 @@ def touching_height(args: tuple, lateral_half_range: float, keep_gap: float) -> 
     return height
 
 
+#: Tables a process keeps, by profile pair and range (the kernels only read a table).
+KEPT_TABLES = 8
+_kept: dict[tuple, np.ndarray] = {}
+
+
 def build_geometry_table(args: tuple, span: TableRange | None = None) -> np.ndarray:
     """The table (layout: :mod:`rollerrig.rig_model.contact.kernels.tabulated`) of the pair whose
-    detector kernel arrays are ``args = (wheel, roller, grid, pieces, bounds)``."""
+    detector kernel arrays are ``args = (wheel, roller, grid, pieces, bounds)``; the same array
+    again for the same arrays and range (the last :data:`KEPT_TABLES`)."""
     span = span or TableRange()
+    key = (span, *(hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest() for a in args))
+    if key not in _kept:
+        if len(_kept) >= KEPT_TABLES:
+            _kept.pop(next(iter(_kept)))
+        _kept[key] = _build(args, span)
+    return _kept[key]
+
+
+def _build(args: tuple, span: TableRange) -> np.ndarray:
+    """The table of :func:`build_geometry_table`, computed."""
     wheel, roller, grid, pieces, bounds = args
     height = touching_height(args, span.lateral_half_range, span.keep_gap) - span.vertical_offset
     axes = []
