@@ -7,7 +7,7 @@
 direction, with the longitudinal offset 0 and the vertical offset at which the upright wheel
 touches the roller (:func:`touching_height`). A table belongs to its profiles: the rig model
 builds it with its :class:`rollerrig.rig_model.contact.rig_pairs.RigContact`, so any profile
-change builds a new one. Cost: about 0.3 s per profile pair for the default range; a process
+change builds a new one. Cost: about 0.44 s per profile pair for the default range; a process
 keeps the tables of its last profile pairs (:data:`KEPT_TABLES`), so the models it builds again
 on the same profiles (a campaign's runs, a test session) build none.
 """
@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from rollerrig.rig_model.contact.kernels import detection as detection_kernel
-from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
 
 
@@ -51,19 +50,19 @@ class TableRange:
     longitudinal_tolerance: float = 5e-3
     vertical_offset: float = 5e-5
     vertical_tolerance: float = 1.5e-4
-    keep_gap: float = 1e-2
+    keep_gap: float = 2e-3
     gap_margin: float = 5e-4
     max_roots: int = 4
     root_jump: float = 3e-4
 
 
 def _frame(ax: float, az: float) -> np.ndarray:
-    """The wheel frame (:func:`rollerrig.rig_model.contact.kernels.pairs.wheel_frame`) of an axle
+    """The wheel frame (:func:`rollerrig.rig_model.contact.kernels.detection.wheel_frame`) of an axle
     with roller-frame components ``(ax, ., az)``."""
     rotation = np.zeros((3, 3))
     rotation[:, 1] = ax, math.sqrt(1.0 - ax * ax - az * az), az
     frame = np.empty((3, 3))
-    pairs_kernel.wheel_frame(rotation, frame)
+    detection_kernel.wheel_frame(rotation, frame)
     return frame
 
 
@@ -140,54 +139,43 @@ def _build(args: tuple, span: TableRange) -> np.ndarray:
     table = np.empty(tabulated_kernel.HEAD + y_nodes.size * ax_nodes.size * az_nodes.size * stride)
     table[: tabulated_kernel.HEAD] = head
     work = detection_kernel.workspace(grid.shape[1])
-    ends = np.empty((2, stride - 1))
-    node = 0
-    for y in y_nodes:
-        for ax in ax_nodes:
-            for az in az_nodes:
-                frame = _frame(ax, az)
-                base = tabulated_kernel.HEAD + node * stride
-                row = table[base + 1 : base + stride]
-                for out, z in ((row, height), (ends[0], height - span.vertical_tolerance),
-                               (ends[1], height + span.vertical_tolerance)):  # fmt: skip
-                    tabulated_kernel.node_roots(
-                        frame, np.array([0.0, y, z]), wheel, roller, grid, pieces, bounds, span.keep_gap,
-                        work, span.max_roots, out,
-                    )  # fmt: skip
-                if all(_same_roots(row, end, span.root_jump) for end in ends):
-                    for q in range(int(row[0])):  # dy_w / dO_z from the range's ends
-                        o = 1 + tabulated_kernel.ROOT_VALUES * q
-                        row[o + 4] = (ends[1, o + 2] - ends[0, o + 2]) / (2.0 * span.vertical_tolerance)
-                else:
-                    row[0] = -1.0  # the roots change within the vertical tolerance: exact there
-                node += 1
-    _mark_regular_cells(table, (y_nodes.size, ax_nodes.size, az_nodes.size), span.root_jump)
+    shape = (y_nodes.size, ax_nodes.size, az_nodes.size)
+    heights = (height, height - span.vertical_tolerance, height + span.vertical_tolerance)
+    roots = np.empty((3, *shape, stride - 1))  # per height: each node's count and roots
+    tabulated_kernel.table_roots(
+        wheel, roller, grid, pieces, bounds, span.keep_gap, y_nodes, ax_nodes, az_nodes, np.array(heights),
+        span.max_roots, work, roots,
+    )  # fmt: skip
+    centre, low, high = roots
+    # dy_w / dO_z from the vertical range's ends; the roots must not change within it
+    y_w = 3 + tabulated_kernel.ROOT_VALUES * np.arange(span.max_roots)
+    centre[..., y_w + 2] = (high[..., y_w] - low[..., y_w]) / (2.0 * span.vertical_tolerance)
+    centre[..., 0] = np.where(
+        _same_roots(centre, low, span.root_jump) & _same_roots(centre, high, span.root_jump),
+        centre[..., 0],
+        -1.0,
+    )
+    regular = np.ones(tuple(n - 1 for n in shape), dtype=bool)  # a cell per lowest corner
+    for di, dj, dk in np.ndindex(2, 2, 2):
+        corner = centre[di : shape[0] - 1 + di, dj : shape[1] - 1 + dj, dk : shape[2] - 1 + dk]
+        regular &= _same_roots(centre[:-1, :-1, :-1], corner, span.root_jump)
+    nodes = table[tabulated_kernel.HEAD :].reshape(*shape, stride)
+    nodes[..., 0] = 0.0
+    nodes[:-1, :-1, :-1, 0] = regular
+    nodes[..., 1:] = centre
     return table
 
 
-def _same_roots(a: np.ndarray, b: np.ndarray, jump: float) -> bool:
-    """Whether two nodes (from their count on) hold the same roots: count, pieces, branches, and
-    each ``y_w`` within ``jump`` [m] of the other's."""
-    count = int(a[0])
-    if count != int(b[0]) or count < 0:
-        return False
-    first = [1 + tabulated_kernel.ROOT_VALUES * q for q in range(count)]
-    pieces_and_branches = all(a[o : o + 2].tolist() == b[o : o + 2].tolist() for o in first)
-    return pieces_and_branches and all(abs(a[o + 2] - b[o + 2]) <= jump for o in first)
+def _same_roots(a: np.ndarray, b: np.ndarray, jump: float) -> np.ndarray:
+    """Whether the nodes of ``a`` and ``b`` (arrays of node rows from the count on, the same
+    shape) hold the same roots: a count >= 0 in both and equal, the same pieces and branches, each
+    ``y_w`` within ``jump`` [m] of the other's (unused root slots are NaN in both)."""
+    values = tabulated_kernel.ROOT_VALUES
+    first = 1 + values * np.arange((a.shape[-1] - 1) // values)
 
+    def same(cols: np.ndarray, within: float) -> np.ndarray:
+        x, y = a[..., cols], b[..., cols]
+        return np.all((np.abs(x - y) <= within) | (np.isnan(x) & np.isnan(y)), axis=-1)
 
-def _mark_regular_cells(table: np.ndarray, shape: tuple[int, int, int], jump: float) -> None:
-    """Set each node's cell flag: 1 when the cell whose lowest corner it is has the same roots at
-    its eight corners (:func:`_same_roots`), else 0 (the last node of each axis has no cell)."""
-    stride = int(table[15])
-    nodes = table[tabulated_kernel.HEAD :].reshape(-1, stride)
-    index = np.arange(nodes.shape[0]).reshape(shape)
-    for iy in range(shape[0]):
-        for ia in range(shape[1]):
-            for iz in range(shape[2]):
-                base = index[iy, ia, iz]
-                ok = iy < shape[0] - 1 and ia < shape[1] - 1 and iz < shape[2] - 1
-                if ok:
-                    corners = index[iy : iy + 2, ia : ia + 2, iz : iz + 2].ravel()
-                    ok = all(_same_roots(nodes[base, 1:], nodes[c, 1:], jump) for c in corners)
-                nodes[base, 0] = 1.0 if ok else 0.0
+    counts = (a[..., 0] == b[..., 0]) & (a[..., 0] >= 0.0)
+    return counts & same(np.concatenate([first, first + 1]), 0.0) & same(first + 2, jump)

@@ -492,6 +492,20 @@ def _piece(pieces: Arr, o: int) -> tuple:
 
 
 @njit(cache=True, error_model="numpy")
+def wheel_frame(rotation: Arr, out: Arr) -> None:
+    """Rotation wheel frame -> roller frame without the spin (fills ``out`` (3, 3)): columns
+    ``(e_x, e_y, e_z)`` with ``e_y`` the axle direction (column 1 of the wheelset ``rotation``),
+    ``e_x = e_y x e_z(global)`` normalised (horizontal) and ``e_z = e_x x e_y``: eq (1)
+    parametrises the lower half of the wheel in this frame (the pose ``R`` of the detection)."""
+    yx, yy, yz = rotation[0, 1], rotation[1, 1], rotation[2, 1]
+    norm = math.hypot(yy, yx)
+    xx, xy = yy / norm, -yx / norm
+    out[0, 0], out[0, 1], out[0, 2] = xx, yx, xy * yz
+    out[1, 0], out[1, 1], out[1, 2] = xy, yy, -xx * yz
+    out[2, 0], out[2, 1], out[2, 2] = 0.0, yz, xx * yy - xy * yx
+
+
+@njit(cache=True, error_model="numpy")
 def _pose_into(R: Arr, O: Arr, pose: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
     """The 12 pose values into ``pose``: ``R`` row-major, then ``O``; returns ``pose``."""
     for i in range(3):

@@ -10,7 +10,6 @@ per wheelset and per roller into preallocated arrays.
 
 from __future__ import annotations
 
-import math
 import sys
 
 import numpy as np
@@ -29,6 +28,7 @@ from rollerrig.rig_model.contact.kernels.detection import (
     COL_TANGENT_LAT,
     COL_TANGENT_LONG,
     COL_Y_W,
+    wheel_frame,
 )
 from rollerrig.rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
 from rollerrig.rig_model.contact.kernels.out_of_round import deviate_contact
@@ -54,20 +54,6 @@ N_RIG_PARAMS = 9  # s, mu, damping, V_min, E*, G, nu, MIN_CURVATURE_RATIO, max_p
 RIG_OK, RIG_CAPACITY, RIG_WRENCH_FAILED = 0, 1, 2
 
 _RIG_PAIRS = ((0, 1), (0, -1), (1, 1), (1, -1))  # rig_contact.PAIRS
-
-
-@njit(cache=True, error_model="numpy")
-def wheel_frame(rotation: Arr, out: Arr) -> None:
-    """Rotation wheel frame -> roller frame without the spin (fills ``out`` (3, 3)): columns
-    ``(e_x, e_y, e_z)`` with ``e_y`` the axle direction (column 1 of the wheelset ``rotation``),
-    ``e_x = e_y x e_z(global)`` normalised (horizontal) and ``e_z = e_x x e_y``: eq (1)
-    parametrises the lower half of the wheel in this frame."""
-    yx, yy, yz = rotation[0, 1], rotation[1, 1], rotation[2, 1]
-    norm = math.hypot(yy, yx)
-    xx, xy = yy / norm, -yx / norm
-    out[0, 0], out[0, 1], out[0, 2] = xx, yx, xy * yz
-    out[1, 0], out[1, 1], out[1, 2] = xy, yy, -xx * yz
-    out[2, 0], out[2, 1], out[2, 2] = 0.0, yz, xx * yy - xy * yx
 
 
 @njit(cache=True, error_model="numpy")

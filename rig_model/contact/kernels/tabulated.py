@@ -153,6 +153,42 @@ def detect_tabulated(
 
 
 @njit(cache=True, error_model="numpy")
+def table_roots(
+    wheel: Arr, roller: Arr, grid: Arr, pieces: Arr, bounds: Arr, keep_gap: float,
+    y_nodes: Arr, ax_nodes: Arr, az_nodes: Arr, heights: Arr, max_roots: int, work: tuple, out: Arr,
+) -> None:  # fmt: skip
+    """:func:`node_roots` of every node and height into ``out`` (heights, n_y, n_ax, n_az,
+    ``1 + 5 max_roots``): the wheel frame of each axle direction ``(ax, ., az)``
+    (:func:`rollerrig.rig_model.contact.kernels.detection.wheel_frame`) at the lateral offset
+    ``y`` and the vertical offset of each height."""
+    rotation = np.zeros((3, 3))
+    frame = np.empty((3, 3))
+    origin = np.zeros(3)
+    for j in range(ax_nodes.size):
+        for k in range(az_nodes.size):
+            ax, az = ax_nodes[j], az_nodes[k]
+            rotation[0, 1], rotation[1, 1], rotation[2, 1] = ax, math.sqrt(1.0 - ax * ax - az * az), az
+            detection.wheel_frame(rotation, frame)
+            for i in range(y_nodes.size):
+                origin[1] = y_nodes[i]
+                for h in range(heights.size):
+                    origin[2] = heights[h]
+                    node_roots(
+                        frame,
+                        origin,
+                        wheel,
+                        roller,
+                        grid,
+                        pieces,
+                        bounds,
+                        keep_gap,
+                        work,
+                        max_roots,
+                        out[h, i, j, k],
+                    )
+
+
+@njit(cache=True, error_model="numpy")
 def node_roots(
     R: Arr, O: Arr, wheel: Arr, roller: Arr, grid: Arr, pieces: Arr, bounds: Arr,  # noqa: E741, N803
     keep_gap: float, work: tuple, max_roots: int, out: Arr,
