@@ -2,6 +2,7 @@
 headless and with the dashboard and one headless Chromium page on the same machine.
 
     .venv/bin/python benchmarks/paced.py [--scenarios NAME ...] [--sim-time S] [--no-browser]
+        [--headless-only]
 
 Each scenario (default: every 3D smoke scenario but the braking ones) runs with ``pacing =
 "realtime"`` (:mod:`rollerrig.pacing`: every 1 ms tick held to its wall-clock deadline, overruns
@@ -95,6 +96,7 @@ def main() -> None:
         "--sim-time", type=float, default=None, help="simulated seconds (default: the scenario's)"
     )
     parser.add_argument("--no-browser", action="store_true", help="the dashboard without a Chromium page")
+    parser.add_argument("--headless-only", action="store_true", help="no dashboard runs")
     add_quick_flag(parser)
     args = apply_quick(
         parser.parse_args(),
@@ -107,9 +109,9 @@ def main() -> None:
     for name in args.scenarios or smoke_3d_scenarios():
         print(name, flush=True)
         print(line("headless", headless(name, args.sim_time)), flush=True)
-        print(
-            line(f"dashboard, {page}", with_dashboard(name, args.sim_time, not args.no_browser)), flush=True
-        )
+        if not args.headless_only:
+            report = with_dashboard(name, args.sim_time, not args.no_browser)
+            print(line(f"dashboard, {page}", report), flush=True)
 
 
 if __name__ == "__main__":

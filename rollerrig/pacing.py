@@ -28,6 +28,9 @@ LATE_TOLERANCE = 0.25
 """Lateness [fraction of the HIL period] below which a tick counts as on time."""
 PAUSE_GAP = 0.25
 """Wall seconds without a tick, at an ``advance`` call, taken as a pause of the caller."""
+SPIN = 3e-4
+"""The last part of a wait [s] that is spun on the clock instead of slept: a sleep wakes up about
+0.1 ms late on this virtual machine, and on cold caches."""
 
 
 class Pacer:
@@ -67,7 +70,11 @@ class Pacer:
         wall_0, t_0 = self._anchor
         lateness = now - (wall_0 + t_sample - t_0)
         if lateness < 0.0:
-            time.sleep(-lateness)
+            deadline = now - lateness
+            if -lateness > SPIN:
+                time.sleep(-lateness - SPIN)
+            while time.perf_counter() < deadline:
+                pass
             self.slept -= lateness
         elif lateness > LATE_TOLERANCE * self.dt:
             self.overruns += 1
