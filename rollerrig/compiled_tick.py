@@ -30,8 +30,8 @@ it changes any state, and the interpreted estimator then raises
 its own error.
 
 Numba caches the kernel under a stamp of this file only (:mod:`rollerrig.rig_model.kernel_cache`):
-:func:`flush_stale` fingerprints the block modules the kernel compiles, so an edit of a
-block's maths recompiles it.
+:func:`flush_stale` fingerprints the modules of its plain functions and of the constants it
+compiles in (:data:`BLOCK_MODULES`), so an edit of a block's maths recompiles it.
 """
 
 from __future__ import annotations
@@ -46,19 +46,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload, register_jitable
 
-from rollerrig.hil_blocks import (
-    adhesion,
-    antiskid,
-    brake,
-    controller,
-    estimator,
-    inertia_identifier,
-    multistate_filter,
-    synchronous_canceller,
-    virtual_train,
-    wheelset,
-    wsp,
-)
+from rollerrig.hil_blocks import diagram as diagram_module
 from rollerrig.hil_blocks.adhesion import adhesion_envelope, adhesion_mu_and_slope
 from rollerrig.hil_blocks.antiskid import AntiSkid, antiskid_step
 from rollerrig.hil_blocks.brake import APPLY, cylinder_step, cylinder_torque
@@ -76,23 +64,9 @@ from rollerrig.hil_blocks.synchronous_canceller import SynchronousCanceller, can
 from rollerrig.hil_blocks.virtual_train import davis_force, train_step
 from rollerrig.hil_blocks.wheelset import wheelset_step
 from rollerrig.hil_blocks.wsp import Wsp, wsp_probe_step, wsp_reset_probe, wsp_step
+from rollerrig.rig_model.base import vehicle as vehicle_module
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.rig_model.kernel_cache import flush_stale
-
-#: The block modules whose plain functions the kernel compiles (their sources stamp its cache).
-BLOCK_MODULES = (
-    adhesion,
-    antiskid,
-    brake,
-    controller,
-    estimator,
-    inertia_identifier,
-    multistate_filter,
-    synchronous_canceller,
-    virtual_train,
-    wheelset,
-    wsp,
-)
 
 #: The plain functions of the tick's blocks (and the helpers they call), made callable from
 #: nopython code: ``register_jitable`` registers an overload of the function object itself.
@@ -121,6 +95,13 @@ PLAIN_FUNCTIONS = (
 )
 for _fn in PLAIN_FUNCTIONS:
     register_jitable(_fn)
+
+#: The modules whose sources stamp the kernel's cache: those of its plain functions, and those of
+#: the constants it compiles in (the diagram's ``OMEGA_STICK`` and signal list, the vehicle's
+#: ``N_WHEELSETS``).
+BLOCK_MODULES = tuple(
+    dict.fromkeys([*(sys.modules[fn.__module__] for fn in PLAIN_FUNCTIONS), diagram_module, vehicle_module])
+)
 
 
 @overload(bisect.bisect_right)
