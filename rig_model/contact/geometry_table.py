@@ -57,12 +57,10 @@ class TableRange:
 
 
 def _frame(ax: float, az: float) -> np.ndarray:
-    """The wheel frame (:func:`rollerrig.rig_model.contact.kernels.detection.wheel_frame`) of an axle
-    with roller-frame components ``(ax, ., az)``."""
-    rotation = np.zeros((3, 3))
-    rotation[:, 1] = ax, math.sqrt(1.0 - ax * ax - az * az), az
+    """The wheel frame of an axle with roller-frame components ``(ax, ., az)``
+    (:func:`rollerrig.rig_model.contact.kernels.tabulated.axle_frame`), a new array."""
     frame = np.empty((3, 3))
-    detection_kernel.wheel_frame(rotation, frame)
+    tabulated_kernel.axle_frame(ax, az, frame)
     return frame
 
 

@@ -173,31 +173,38 @@ def _spline_interval(prof: np.ndarray, i_br: int, n_br: int, u: float) -> int:
 
 
 @njit(cache=True, error_model="numpy")
+def _bucket_interval(keys: np.ndarray, start: np.ndarray, inv_dk: float, x: float) -> int:
+    """The ``j`` with ``keys[j] <= x < keys[j + 1]`` for ``keys[0] <= x < keys[-1]``: from the
+    bucket table ``start`` of :func:`pack_pieces` (``inv_dk = start.size / (keys[-1] - keys[0])``)
+    and a short walk."""
+    j = int(start[min(int((x - keys[0]) * inv_dk), start.size - 1)])
+    while j > 0 and keys[j] > x:  # rounding of the bucket index
+        j -= 1
+    while keys[j + 1] <= x:
+        j += 1
+    return j
+
+
+@njit(cache=True, error_model="numpy")
 def _count_at_or_below(keys: np.ndarray, start: np.ndarray, x: float) -> int:
     """``bisect_right(keys, x)`` (``keys.size`` for NaN) from the bucket table ``start`` of
-    :func:`pack_pieces` and a short walk."""
+    :func:`pack_pieces` (:func:`_bucket_interval`)."""
     m = keys.size
     if not x >= keys[0]:
         return m if x != x else 0
     if x >= keys[m - 1]:
         return m
-    b = (x - keys[0]) * (start.size / (keys[m - 1] - keys[0]))
-    j = int(start[min(int(b), start.size - 1)])
-    while j > 0 and keys[j] > x:
-        j -= 1
-    while keys[j + 1] <= x:
-        j += 1
-    return j + 1
+    return _bucket_interval(keys, start, start.size / (keys[m - 1] - keys[0]), x) + 1
 
 
 @njit(cache=True, error_model="numpy")
 def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, out: np.ndarray) -> None:
     """``out = np.interp(x, xp, fp)`` (same formula and end clamping; NaN stays NaN). The
     interval is found from ``start`` (:func:`pack_pieces`: for ``nb`` equal buckets of
-    ``[xp[0], xp[-1]]``, the last table index at or below each bucket's lower end)."""
+    ``[xp[0], xp[-1]]``, the last table index at or below each bucket's lower end;
+    :func:`_bucket_interval`)."""
     m = xp.size
-    nb = start.size
-    inv_dk = nb / (xp[m - 1] - xp[0])
+    inv_dk = start.size / (xp[m - 1] - xp[0])
     for i in range(x.size):
         v = x[i]
         if v != v:  # NaN
@@ -209,12 +216,7 @@ def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, ou
         if v >= xp[m - 1]:
             out[i] = fp[m - 1]
             continue
-        j = int(start[min(int((v - xp[0]) * inv_dk), nb - 1)])
-        while j > 0 and xp[j] > v:  # rounding of the bucket index
-            j -= 1
-        while xp[j + 1] <= v:
-            j += 1
-        # now xp[j] <= v < xp[j + 1]
+        j = _bucket_interval(xp, start, inv_dk, v)  # xp[j] <= v < xp[j + 1]
         if xp[j] == v:
             out[i] = fp[j]
             continue
@@ -462,6 +464,7 @@ def _add(
     return found, n_found + 1
 
 
+@njit(cache=True, error_model="numpy")
 def workspace(n: int) -> tuple:
     """Scratch arrays of one detection on a wheel grid of ``n`` points: ``(slope, y_axis, f,
     inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64, the contact rows (4, N_COLS),
@@ -503,6 +506,15 @@ def wheel_frame(rotation: Arr, out: Arr) -> None:
     out[0, 0], out[0, 1], out[0, 2] = xx, yx, xy * yz
     out[1, 0], out[1, 1], out[1, 2] = xy, yy, -xx * yz
     out[2, 0], out[2, 1], out[2, 2] = 0.0, yz, xx * yy - xy * yx
+
+
+@njit(cache=True, error_model="numpy")
+def piece_at(pieces: Arr, index: int) -> tuple:
+    """The roller piece ``index`` of packed ``pieces`` (:func:`_piece`'s tuple)."""
+    o = 1
+    for _ in range(index):
+        o = _piece(pieces, o)[5]
+    return _piece(pieces, o)
 
 
 @njit(cache=True, error_model="numpy")
@@ -742,10 +754,7 @@ def f_exact(
 ) -> tuple[bool, float]:
     """Exact ``F(y_w)`` of eq (12) on ``branch`` (0: + root, 1: - root of eq (9)) and roller
     ``piece``; ``ok`` False where the branch is not real or not a lower-half contact."""
-    o = 1
-    for _ in range(piece):
-        o = _piece(pieces, o)[5]
-    curved, keys, ys, _, start, _ = _piece(pieces, o)
+    curved, keys, ys, _, start, _ = piece_at(pieces, piece)
     return _f(wheel, roller, curved, keys, ys, start, y_w, 1.0 if branch == 0 else -1.0, _pose(R, O))
 
 
@@ -873,13 +882,9 @@ def detect(
     max_penetration: float,
 ) -> np.ndarray:
     """:func:`detect_into` with scratch arrays of its own: a copy of the contact rows."""
-    n = grid.shape[1]
-    work = (
-        np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
-        np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
-        np.empty(12), np.zeros((9, 3)), np.zeros(2),
-    )  # fmt: skip
-    found, n_found = detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
+    found, n_found = detect_into(
+        R, O, wheel, roller, grid, pieces, bounds, max_penetration, workspace(grid.shape[1])
+    )
     return found[:n_found].copy()
 
 

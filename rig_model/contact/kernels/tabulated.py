@@ -120,25 +120,22 @@ def detect_tabulated(
     prune_gap = max_penetration + PRUNE_STEPS * step
     reach = max(max_penetration, 0.0) + abs(O[2] - table[10]) + table[13]
     n_found = 0
+    base = HEAD + node * int(table[15])
     for q in range(count):
         col = 2 + ROOT_VALUES * q
-        base = HEAD + node * int(table[15])
         if _interpolated(table, node, fu, fv, fw, col + 3) > reach:
             continue  # too far from the roller to be accepted (the gap moves by at most |dO_z|)
         y_p = _interpolated(table, node, fu, fv, fw, col + 2)
         y_p += (O[2] - table[10]) * _interpolated(table, node, fu, fv, fw, col + 4)
         piece, sg = int(table[base + col]), table[base + col + 1]
-        o = 1
-        for _ in range(piece):
-            o = detection._piece(pieces, o)[5]
-        curved, keys, ys, _, start, _ = detection._piece(pieces, o)
+        curved, keys, ys, _, start, _ = detection.piece_at(pieces, piece)
         half = BRACKET_START
-        ok_lo, f_lo = detection._f(wheel, roller, curved, keys, ys, start, y_p - half, sg, pose)
-        ok_hi, f_hi = detection._f(wheel, roller, curved, keys, ys, start, y_p + half, sg, pose)
-        while ok_lo and ok_hi and f_lo * f_hi > 0.0 and half < BRACKET_MAX_STEPS * step:
-            half *= BRACKET_GROWTH
+        while True:  # a bracket about y_p, widened until F changes sign
             ok_lo, f_lo = detection._f(wheel, roller, curved, keys, ys, start, y_p - half, sg, pose)
             ok_hi, f_hi = detection._f(wheel, roller, curved, keys, ys, start, y_p + half, sg, pose)
+            if not (ok_lo and ok_hi and f_lo * f_hi > 0.0 and half < BRACKET_MAX_STEPS * step):
+                break
+            half *= BRACKET_GROWTH
         if not (ok_lo and ok_hi and f_lo * f_hi <= 0.0):
             counters[1] += 1.0
             return detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
@@ -153,6 +150,15 @@ def detect_tabulated(
 
 
 @njit(cache=True, error_model="numpy")
+def axle_frame(ax: float, az: float, out: Arr) -> None:
+    """The wheel frame (:func:`rollerrig.rig_model.contact.kernels.detection.wheel_frame`) of an
+    axle with roller-frame components ``(ax, ., az)``, into ``out`` (3, 3)."""
+    rotation = np.zeros((3, 3))
+    rotation[0, 1], rotation[1, 1], rotation[2, 1] = ax, math.sqrt(1.0 - ax * ax - az * az), az
+    detection.wheel_frame(rotation, out)
+
+
+@njit(cache=True, error_model="numpy")
 def table_roots(
     wheel: Arr, roller: Arr, grid: Arr, pieces: Arr, bounds: Arr, keep_gap: float,
     y_nodes: Arr, ax_nodes: Arr, az_nodes: Arr, heights: Arr, max_roots: int, work: tuple, out: Arr,
@@ -161,14 +167,11 @@ def table_roots(
     ``1 + 5 max_roots``): the wheel frame of each axle direction ``(ax, ., az)``
     (:func:`rollerrig.rig_model.contact.kernels.detection.wheel_frame`) at the lateral offset
     ``y`` and the vertical offset of each height."""
-    rotation = np.zeros((3, 3))
     frame = np.empty((3, 3))
     origin = np.zeros(3)
     for j in range(ax_nodes.size):
         for k in range(az_nodes.size):
-            ax, az = ax_nodes[j], az_nodes[k]
-            rotation[0, 1], rotation[1, 1], rotation[2, 1] = ax, math.sqrt(1.0 - ax * ax - az * az), az
-            detection.wheel_frame(rotation, frame)
+            axle_frame(ax_nodes[j], az_nodes[k], frame)
             for i in range(y_nodes.size):
                 origin[1] = y_nodes[i]
                 for h in range(heights.size):
