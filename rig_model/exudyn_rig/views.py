@@ -16,7 +16,7 @@ from rollerrig.rig_model.exudyn_rig.parameters import ROLLER_NAMES
 
 class RigViews:
     """Body poses and contact points of the current state. The class that has them provides the
-    Exudyn system (``mbs``, ``system``), ``parameters``, ``_evaluate_current()`` and the buffers
+    Exudyn system (``mbs``, ``system``), ``parameters``, ``contact``, ``_evaluate_current()`` and the buffers
     of the fused evaluation (``_state``, ``_body``, ``_pairs``, ``_count``, ``_values``)."""
 
     def body_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -43,7 +43,6 @@ class RigViews:
     def contact_points(self) -> list[dict[str, object]]:
         """Contact points [m] and the contact force on each wheel [N, scaled], global frame, with
         the pair name and the normal force: the points of :meth:`contact_result` shifted from
-        their roller's band frame (parallel to the global frame) by its origin."""
-        p = self.parameters
-        origins = [p.roller_axes[ws] + np.array([0.0, side * p.band_half_spacing, 0.0]) for ws, side in PAIRS]
-        return self.contact_result().points(origins)
+        their roller's band frame (parallel to the global frame) by its origin (the contact
+        model's ``band_origin``)."""
+        return self.contact_result().points([self.contact.band_origin[pair] for pair in PAIRS])
