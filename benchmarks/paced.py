@@ -2,7 +2,7 @@
 headless and with the dashboard and one headless Chromium page on the same machine.
 
     .venv/bin/python benchmarks/paced.py [--scenarios NAME ...] [--sim-time S] [--no-browser]
-        [--headless-only]
+        [--headless-only] [--realtime-cpu N]
 
 Each scenario (default: every 3D smoke scenario but the braking ones) runs with ``pacing =
 "realtime"`` (:mod:`rollerrig.pacing`: every 1 ms tick held to its wall-clock deadline, overruns
@@ -12,7 +12,9 @@ counted):
   ``--sim-time``);
 * in the dashboard (``rollerrig.dashboard.app.serve``, the simulation in its own process) with
   one Chromium page rendering the 3D scene in software WebGL (Playwright, the flags of
-  ``benchmarks/dashboard_cost.py``), the same simulated time.
+  ``benchmarks/dashboard_cost.py``, started ``SETTLE_S`` after the page has loaded), the same
+  simulated time; with ``--realtime-cpu N`` the simulation process runs on CPU ``N`` alone and
+  the dashboard and the page on the others (:mod:`rollerrig.cpu_affinity`).
 
 Prints per scenario the ticks, the late ticks (overruns) and their share, the worst lateness and
 the idle share (the head-room: the fraction of the paced wall time spent sleeping). Goals (issue
@@ -27,11 +29,15 @@ import time
 from dashboard_cost import Clients, load_average
 from quick import add_quick_flag, apply_quick
 
+from rollerrig.cpu_affinity import allowed_cpus, pin_process
 from rollerrig.dashboard.app import serve
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 from rollerrig.simulation import HilSimulation
 
 PACED = ['pacing="realtime"']
+SETTLE_S = 3.0
+"""Wall seconds between the page's load and the run's start: loading and first drawing the page
+takes Chromium 1.3 cores (measured), its steady state with the dashboard running 0.9-1.2."""
 
 
 def smoke_3d_scenarios() -> list[str]:
@@ -52,14 +58,18 @@ def headless(name: str, sim_time: float | None) -> dict:
     return sim.pacing_report()
 
 
-def with_dashboard(name: str, sim_time: float | None, browser: bool) -> dict:
+def with_dashboard(name: str, sim_time: float | None, browser: bool, realtime_cpu: int | None) -> dict:
     """The pacing report of a paced run in the dashboard, with one Chromium page (``browser``) or
-    none."""
+    none; ``realtime_cpu``: the simulation on that CPU alone (this process and so the browser it
+    starts on the others)."""
     duration = load_scenario(name).config.duration if sim_time is None else sim_time
-    server, dash = serve(name, port=0, block=False, overrides=PACED)
+    affinity = allowed_cpus()
+    server, dash = serve(name, port=0, block=False, overrides=PACED, realtime_cpu=realtime_cpu)
     clients = None
     try:
         clients = Clients(server.get_port(), 1 if browser else 0, "chromium")
+        if browser:
+            time.sleep(SETTLE_S)
         session = dash.session
         session.set_pacing("realtime")
         session.start()
@@ -79,11 +89,12 @@ def with_dashboard(name: str, sim_time: float | None, browser: bool) -> dict:
         server.stop()
         if clients is not None:
             clients.close(0.0)
+        pin_process(0, affinity)
 
 
 def line(label: str, report: dict) -> str:
     return (
-        f"  {label:28s} {report['ticks']:6d} ticks, {report['overruns']:5d} late "
+        f"  {label:42s} {report['ticks']:6d} ticks, {report['overruns']:5d} late "
         f"({100 * report['overrun_share']:5.2f} %), worst {report['worst_lateness_ms']:6.1f} ms, "
         f"idle {100 * report['idle_share']:4.1f} %"
     )
@@ -97,6 +108,10 @@ def main() -> None:
     )
     parser.add_argument("--no-browser", action="store_true", help="the dashboard without a Chromium page")
     parser.add_argument("--headless-only", action="store_true", help="no dashboard runs")
+    parser.add_argument(
+        "--realtime-cpu", type=int, default=None, metavar="N",
+        help="the dashboard's simulation on CPU N alone, the dashboard and the page on the others",
+    )  # fmt: skip
     add_quick_flag(parser)
     args = apply_quick(
         parser.parse_args(),
@@ -110,8 +125,9 @@ def main() -> None:
         print(name, flush=True)
         print(line("headless", headless(name, args.sim_time)), flush=True)
         if not args.headless_only:
-            report = with_dashboard(name, args.sim_time, not args.no_browser)
-            print(line(f"dashboard, {page}", report), flush=True)
+            report = with_dashboard(name, args.sim_time, not args.no_browser, args.realtime_cpu)
+            cpu = "" if args.realtime_cpu is None else f", CPU {args.realtime_cpu} alone"
+            print(line(f"dashboard, {page}{cpu}", report), flush=True)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import viser
 
+from rollerrig.cpu_affinity import check_realtime_cpu
 from rollerrig.dashboard.braking_view import CHANNELS as BRAKING_CHANNELS
 from rollerrig.dashboard.canceller_view import CHANNELS as CANCELLER_CHANNELS
 from rollerrig.dashboard.compare import CHANNELS as COMPARE_CHANNELS
@@ -84,7 +85,8 @@ class Dashboard:
     ``Dashboard(server, scenario_path, overrides)`` loads the scenario (``overrides``: ``--set``
     strings of :func:`rollerrig.scenario.load_scenario`, kept for every reset and scenario
     change), starts the session (paused; ``isolation``: the simulation in a process of its own,
-    the default, or in a thread, see :mod:`rollerrig.dashboard.session`) and the UI thread. ``close()``
+    the default, or in a thread, see :mod:`rollerrig.dashboard.session`; ``realtime_cpu``: the
+    CPU that process keeps to itself, :mod:`rollerrig.cpu_affinity`) and the UI thread. ``close()``
     stops both (not the server).
     """
 
@@ -96,6 +98,7 @@ class Dashboard:
         scene_rate: float = SCENE_RATE_HZ,
         pacing: str = "realtime",
         isolation: Isolation = "process",
+        realtime_cpu: int | None = None,
     ) -> None:
         self.server = server
         self.state = ScenarioState(scenario_path, overrides, HISTORY_S)
@@ -110,6 +113,7 @@ class Dashboard:
             channels=CHANNELS,
             history_seconds=HISTORY_S,
             isolation=isolation,
+            realtime_cpu=realtime_cpu,
         )
         self.frames = 0
         self._scene_version = -1
@@ -228,13 +232,17 @@ def serve(
     block: bool = True,
     overrides: Sequence[str] = (),
     isolation: Isolation = "process",
+    realtime_cpu: int | None = None,
 ) -> tuple[viser.ViserServer, Dashboard]:
     """Start the server and the dashboard; with ``block`` wait until Ctrl-C, then shut down.
     ``port=0`` picks a free port (``server.get_port()`` tells which); ``isolation``: where the
-    simulation runs (:class:`Dashboard`)."""
+    simulation runs (:class:`Dashboard`); ``realtime_cpu``: the CPU the simulation keeps to
+    itself (:mod:`rollerrig.cpu_affinity`; this process then runs on the others)."""
     server = viser.ViserServer(host=host, port=port, label="rollerrig", verbose=False)
     try:
-        dashboard = Dashboard(server, scenario_path, overrides, isolation=isolation)
+        dashboard = Dashboard(
+            server, scenario_path, overrides, isolation=isolation, realtime_cpu=realtime_cpu
+        )
     except BaseException:
         server.stop()
         raise
@@ -255,7 +263,8 @@ def serve(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``rollerrig dashboard [SCENARIO.toml] [--host H] [--port P] [--set KEY=VALUE ...]``."""
+    """``rollerrig dashboard [SCENARIO.toml] [--host H] [--port P] [--set KEY=VALUE ...]
+    [--realtime-cpu N]``."""
     parser = argparse.ArgumentParser(prog="rollerrig dashboard", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", nargs="?", default=None, help="scenario TOML (default: Scenario 2)")
     parser.add_argument("--host", default="127.0.0.1")
@@ -264,9 +273,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help='scenario override, e.g. --set backend="2d" (repeatable)',
     )  # fmt: skip
+    parser.add_argument(
+        "--realtime-cpu", type=int, default=None, metavar="N",
+        help="run the simulation on CPU N alone, the dashboard on the others (a browser on this "
+        "machine: start it on the others too, e.g. taskset -c 0 chromium; docs/dashboard.md)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.realtime_cpu is not None:
+        try:
+            check_realtime_cpu(args.realtime_cpu)
+        except (ValueError, OSError) as exc:
+            parser.exit(2, f"error: --realtime-cpu: {exc}\n")
     try:
-        serve(args.scenario, args.host, args.port, overrides=args.overrides)
+        serve(args.scenario, args.host, args.port, overrides=args.overrides, realtime_cpu=args.realtime_cpu)
     except ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
     except KeyboardInterrupt:  # during start-up: the server is already stopped

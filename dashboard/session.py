@@ -43,6 +43,7 @@ new one.
 from __future__ import annotations
 
 import contextlib
+import gc
 import itertools
 import multiprocessing
 import pickle
@@ -51,7 +52,7 @@ import signal
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Future
 from dataclasses import dataclass, replace
 from typing import Any, Literal, Protocol
@@ -59,6 +60,7 @@ from typing import Any, Literal, Protocol
 import cloudpickle
 import numpy as np
 
+from rollerrig.cpu_affinity import check_realtime_cpu, pin_process
 from rollerrig.dashboard.history import Channel, SignalHistory
 from rollerrig.dashboard.scene import ContactForce, Pose
 
@@ -97,6 +99,10 @@ class Simulation(Protocol):
 
     def pacing_report(self) -> Mapping[str, Any] | None: ...
 
+    def defer(self, work: Iterator[None]) -> None: ...
+
+    def finish_deferred(self) -> None: ...
+
 
 SimulationFactory = Callable[[], Simulation]
 ContactAdapter = Callable[[Simulation], list[ContactForce]]
@@ -133,6 +139,8 @@ class LoopSettings:
     pacing: Pacing
     signals: frozenset[str]
     """Recorded signals the history needs (``"time"`` and the channels' signals)."""
+    realtime_cpu: int | None = None
+    """The CPU the simulation process keeps to itself (:mod:`rollerrig.cpu_affinity`), or None."""
 
 
 @dataclass(frozen=True)
@@ -194,6 +202,7 @@ class SessionLoop:
         self._meter = SpeedMeter()
         self._version = 0
         self._published = -float("inf")
+        self._publishing = False  # a snapshot is in the simulation's deferred work
         self._poses: dict[str, Pose] = {}
         self._build()
         self._publish()
@@ -258,6 +267,12 @@ class SessionLoop:
         """A simulation of ``factory``, with the pacing, a new history and its chunk quantum."""
         self._sim = self.factory()
         self._sim.set_pacing(self._pacing)
+        self._publishing = False
+        # what exists now lives as long as the run: out of the collector's generations, so that a
+        # collection while running (in the slack, _publish_slices) scans the young objects only
+        gc.unfreeze()
+        gc.collect()
+        gc.freeze()
         self._emit(("history", float(self._sim.dt)))
         self._seen = 0  # rows of the record sent so far
         q = float(self.settings.quantum(self._sim))
@@ -303,23 +318,43 @@ class SessionLoop:
         self._version += 1
         now = time.perf_counter()
         self._meter.add(now, self._sim.t)
-        if self._state != "running" or now - self._published >= self.settings.publish_period:
+        if self._state != "running":
+            self._sim.finish_deferred()
             self._publish()
+        elif now - self._published >= self.settings.publish_period and not self._publishing:
+            # paced: in the slack of the coming ticks' waits, not in place of a tick (at once
+            # when "fast"); the young garbage collected there too, not at a chunk boundary
+            self._publishing = True
+            self._published = now
+            self._sim.defer(self._publish_slices(collect=True))
 
     def _publish(self) -> None:
+        """The snapshot of now, at once."""
+        self._sim.finish_deferred()  # an earlier snapshot still in the slack goes first
+        for _ in self._publish_slices(collect=False):
+            pass
+
+    def _publish_slices(self, collect: bool) -> Iterator[None]:
+        """The snapshot as slices of work (``rollerrig.pacing.Pacer.defer``): the poses; the
+        contacts (the state is that of the poses: a slice runs in a tick's wait, before the tick,
+        and the next one in a later wait); the rows recorded since the last snapshot; the
+        message; with ``collect``, a young-generation garbage collection."""
         sim = self._sim
-        first, rows = self._seen, {}
+        first, rows, t_state = self._seen, {}, float(sim.t)  # the time of the poses
         try:
             self._poses = sim.body_poses()
+            yield
             contacts = self.contact_adapter(sim)
+            yield
             first, record = sim.record_since(self._seen)
             rows = {name: v for name, v in record.items() if name in self.settings.signals}
             self._seen = first + len(record["time"])
         except Exception as exc:  # noqa: BLE001 - shown in the page
             self._fail(exc)
             contacts = []
+        yield
         snapshot = Snapshot(
-            time=float(sim.t),
+            time=t_state,
             state=self._state,
             pacing=self._pacing,
             speed=self._meter.speed(),
@@ -332,7 +367,11 @@ class SessionLoop:
             simulation_cpu=time.thread_time(),
         )
         self._published = time.perf_counter()
+        self._publishing = False
         self._emit(("snapshot", snapshot, first, rows))
+        if collect:
+            yield
+            gc.collect(1)
 
 
 def _loop_process(conn: Any, payload: bytes) -> None:
@@ -357,6 +396,8 @@ def _loop_process(conn: Any, payload: bytes) -> None:
 
     try:
         factory, adapter, settings = cloudpickle.loads(payload)
+        if settings.realtime_cpu is not None:
+            pin_process(0, {settings.realtime_cpu})
         loop = SessionLoop(factory, adapter, settings, emit)
     except Exception as exc:  # noqa: BLE001 - re-raised by the parent's constructor
         emit(("failed", exc))
@@ -384,8 +425,10 @@ class SimulationSession:
     parameters last applied (``mu``, ``filter``, ``torque_demand`` = scale of the scenario's
     demand ramp, ``brake`` = scale of its brake demand in [0, 1]); they are re-applied to a fresh
     simulation after a reset. The :attr:`history` keeps ``channels`` for the last
-    ``history_seconds`` [s] of the run. The constructor returns
-    once the simulation is built (its exception if the build fails).
+    ``history_seconds`` [s] of the run. ``realtime_cpu`` (``isolation="process"`` only): the
+    simulation process runs on that CPU alone and this process on the others
+    (:mod:`rollerrig.cpu_affinity`). The constructor returns once the simulation is built (its
+    exception if the build fails).
     """
 
     def __init__(
@@ -402,11 +445,17 @@ class SimulationSession:
         history_seconds: float = 60.0,
         isolation: Isolation = "thread",
         start_timeout: float = 300.0,
+        realtime_cpu: int | None = None,
     ) -> None:
         if not chunk > 0.0:
             raise ValueError(f"SimulationSession: chunk must be > 0 s, got {chunk!r}")
         if isolation not in ("process", "thread"):
             raise ValueError(f"SimulationSession: isolation must be 'process' or 'thread', got {isolation!r}")
+        other_cpus = None
+        if realtime_cpu is not None:
+            if isolation != "process":
+                raise ValueError("SimulationSession: realtime_cpu needs isolation='process'")
+            other_cpus = check_realtime_cpu(realtime_cpu)
         self.factory = factory
         self.max_chunk = chunk
         self.channels = channels
@@ -427,7 +476,7 @@ class SimulationSession:
         self._start_error: BaseException | None = None
         settings = LoopSettings(
             chunk, quantum, target_wall, publish_period, duration, pacing,
-            frozenset({"time", *(name for name, _ in channels)}),
+            frozenset({"time", *(name for name, _ in channels)}), realtime_cpu,
         )  # fmt: skip
         if isolation == "thread":
             self._commands: queue.Queue[_Command] = queue.Queue()
@@ -439,6 +488,8 @@ class SimulationSession:
             return
         self._contact_adapter, self._settings = contact_adapter, settings
         self._restart_lock = threading.Lock()
+        if other_cpus is not None:  # before the start: the child (spawned) pins itself
+            pin_process(0, other_cpus)
         self._start_process(factory, settings)
         if not self._started.wait(start_timeout):
             self.close()

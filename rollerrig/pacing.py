@@ -17,11 +17,25 @@ and the worst lateness.
 A pause of the caller (no tick for more than ``PAUSE_GAP`` seconds of wall time, e.g. the
 dashboard's pause button between two ``advance`` calls) is not an overrun: the anchor moves to
 the next tick (:meth:`Pacer.resume_after_pause`).
+
+**Work in the slack** (:meth:`Pacer.defer`). Work that is not part of the HIL loop (the
+dashboard's snapshot of the state, a young-generation garbage collection) must not run between
+two ticks in place of a tick: done at a chunk boundary, 1-3 ms of it made the ticks of the next
+few milliseconds late (with the simulation on a CPU of its own, :mod:`rollerrig.cpu_affinity`:
+4.5-7.4 % of the ticks of a paced dashboard run with a Chromium page, 1.2-2.4 % in the slack). Given to the
+pacer as an iterator of slices, it runs one slice at a time inside the waits, only while the
+time left before the deadline exceeds what a slice took (:attr:`Pacer.slice_budget`: the
+``SLICE_QUANTILE`` of the last ``SLICE_MEMORY`` slices; ``SLICE_BUDGET`` before the first). So
+it costs no deadline as long as the model leaves slack; when it leaves none for
+``DEFER_MAX_AGE`` seconds, the next slice runs anyway (a model slower than real time still
+publishes; the ticks it delays are counted as overruns).
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
+from collections.abc import Iterator
 from typing import Any
 
 LATE_TOLERANCE = 0.25
@@ -31,6 +45,15 @@ PAUSE_GAP = 0.25
 SPIN = 3e-4
 """The last part of a wait [s] that is spun on the clock instead of slept: a sleep wakes up about
 0.1 ms late on this virtual machine, and on cold caches."""
+SLICE_BUDGET = 3e-4
+"""Wall time [s] a slice of deferred work is assumed to take until one has been measured."""
+DEFER_MAX_AGE = 0.1
+"""Wall seconds deferred work waits for slack; then its next slice runs in any case."""
+SLICE_MEMORY = 32
+"""Slices whose wall times make the budget (a slow one, e.g. preempted, is forgotten after)."""
+SLICE_QUANTILE = 0.75
+"""The budget is this quantile of those wall times (not their maximum: one slice that was
+preempted would hold every later one back to ``DEFER_MAX_AGE``)."""
 
 
 class Pacer:
@@ -48,6 +71,56 @@ class Pacer:
         self._anchor: tuple[float, float] | None = None  # (wall, simulated) of the anchor tick
         self._last_wall: float | None = None
         self._started: float | None = None
+        self._deferred: deque[tuple[Iterator[None], float]] = deque()  # (work, wall when given)
+        self._slice_walls: deque[float] = deque(maxlen=SLICE_MEMORY)
+        self.slices = 0
+        self.forced_slices = 0
+
+    @property
+    def slice_budget(self) -> float:
+        """Slack [s] a slice of deferred work needs to run before a deadline."""
+        if not self._slice_walls:
+            return SLICE_BUDGET
+        walls = sorted(self._slice_walls)
+        return walls[int(SLICE_QUANTILE * (len(walls) - 1))]
+
+    @property
+    def pending(self) -> int:
+        """Deferred works not finished yet."""
+        return len(self._deferred)
+
+    def defer(self, work: Iterator[None]) -> None:
+        """Run ``work`` (an iterator: each ``next`` one slice) in the slack of the coming waits
+        (module docstring), after the works deferred before it."""
+        self._deferred.append((work, time.perf_counter()))
+
+    def finish_deferred(self) -> None:
+        """Run every deferred work to its end now (the run stops: nothing waits for slack)."""
+        while self._deferred:
+            work, _ = self._deferred.popleft()
+            for _ in work:
+                pass
+
+    def _run_slices(self, deadline: float) -> float:
+        """Slices of the deferred work while they fit before ``deadline`` (one in any case when
+        the oldest work waited ``DEFER_MAX_AGE``); returns the clock after them."""
+        now = time.perf_counter()
+        budget = self.slice_budget
+        while self._deferred:
+            work, given = self._deferred[0]
+            forced = now - given > DEFER_MAX_AGE
+            if not forced and deadline - now < budget:
+                break
+            if next(work, StopIteration) is StopIteration:
+                self._deferred.popleft()
+            end = time.perf_counter()
+            self._slice_walls.append(end - now)
+            self.slices += 1
+            self.forced_slices += forced
+            now = end
+            if forced:
+                break
+        return now
 
     def resume_after_pause(self) -> None:
         """Call before the caller hands control back to the model: after a gap of more than
@@ -68,9 +141,11 @@ class Pacer:
             if self._started is None:
                 self._started = now
         wall_0, t_0 = self._anchor
-        lateness = now - (wall_0 + t_sample - t_0)
+        deadline = wall_0 + t_sample - t_0
+        if self._deferred:
+            now = self._run_slices(deadline)
+        lateness = now - deadline
         if lateness < 0.0:
-            deadline = now - lateness
             if -lateness > SPIN:
                 time.sleep(-lateness - SPIN)
             while time.perf_counter() < deadline:
@@ -85,8 +160,10 @@ class Pacer:
 
     def report(self) -> dict[str, Any]:
         """``{"pacing": "realtime", "ticks", "overruns", "overrun_share", "worst_lateness_ms",
-        "idle_share"}``: the idle share is the fraction of the paced wall time spent sleeping
-        (the head-room: 0.5 means the model needed half of real time)."""
+        "idle_share", "deferred_slices", "forced_slices"}``: the idle share is the fraction of
+        the paced wall time spent sleeping (the head-room: 0.5 means the model needed half of
+        real time; deferred work is not counted as idle); the slices of deferred work run, and
+        those run without slack."""
         paced = 0.0
         if self._started is not None and self._last_wall is not None:
             paced = self._last_wall - self._started - self.paused
@@ -97,4 +174,6 @@ class Pacer:
             "overrun_share": self.overruns / self.ticks if self.ticks else 0.0,
             "worst_lateness_ms": 1e3 * self.worst_lateness,
             "idle_share": self.slept / paced if paced > 0.0 else 0.0,
+            "deferred_slices": self.slices,
+            "forced_slices": self.forced_slices,
         }

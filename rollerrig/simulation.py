@@ -41,6 +41,8 @@ Public API (the dashboard codes against these names)::
     HilSimulation(scenario, pacing="realtime")   # held to the wall clock (rollerrig.pacing);
     sim.pacing_report()                  #   overruns and worst lateness (None when "fast")
     sim.set_pacing("realtime" | "fast")  #   switch it while running (the dashboard)
+    sim.defer(work)                      #   work (an iterator of slices) run in the paced waits'
+                                         #   slack; at once when "fast" (the dashboard's snapshots)
     HilSimulation(scenario, record_rows=n)   # keep only the last n ticks (long live sessions)
     HilSimulation(scenario, demand=block)    # this torque-demand block instead of the scenario's
                                              #   (an exported FMU's held input, rollerrig.fmu_slave)
@@ -256,9 +258,26 @@ class HilSimulation:
         if pacing not in ("fast", "realtime"):
             raise ValueError(f"pacing must be 'fast' or 'realtime', got {pacing!r}")
         if pacing == "fast":
+            if self.pacer is not None:
+                self.pacer.finish_deferred()
             self.pacer = None
         elif self.pacer is None:
             self.pacer = Pacer(self.dt)
+
+    def defer(self, work: Iterator[None]) -> None:
+        """Run ``work``, an iterator whose every ``next`` is one slice of work outside the HIL loop,
+        in the slack of the coming paced waits (:meth:`rollerrig.pacing.Pacer.defer`: no tick waits
+        for it while the model leaves slack); without pacing, to its end now."""
+        if self.pacer is not None:
+            self.pacer.defer(work)
+        else:
+            for _ in work:
+                pass
+
+    def finish_deferred(self) -> None:
+        """Run the deferred work left to its end now (the run stopped)."""
+        if self.pacer is not None:
+            self.pacer.finish_deferred()
 
     def pacing_report(self) -> dict[str, Any] | None:
         """Overruns and worst lateness of the real-time pacing (:meth:`rollerrig.pacing.Pacer.report`),

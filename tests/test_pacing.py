@@ -1,12 +1,15 @@
 """The real-time pacer (``rollerrig.pacing.Pacer``) against the wall clock: a tick is never let go
 before its deadline (the last ``SPIN`` seconds of a wait are spun, not slept), a late tick is
-counted as an overrun, and the report adds up."""
+counted as an overrun, the report adds up, and deferred work runs in the slack only (or, when
+there is none, after ``DEFER_MAX_AGE``)."""
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Iterator
 
-from rollerrig.pacing import LATE_TOLERANCE, Pacer
+from rollerrig.pacing import DEFER_MAX_AGE, LATE_TOLERANCE, Pacer
 
 
 def test_a_tick_is_held_until_its_deadline_and_not_longer_than_the_spin() -> None:
@@ -31,3 +34,72 @@ def test_a_late_tick_is_an_overrun() -> None:
     lateness = pacer.wait(dt)  # due 1 ms after the anchor, arrives about 5 ms after it
     assert lateness > LATE_TOLERANCE * dt
     assert pacer.overruns == 1 and pacer.report()["overrun_share"] == 0.5
+
+
+def _slices(count: int, seconds: float, log: list[float]) -> Iterator[None]:
+    """Deferred work of ``count`` slices of ``seconds`` each (busy), each logging its start."""
+    for _ in range(count):
+        log.append(time.perf_counter())
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            pass
+        yield
+
+
+def test_deferred_work_runs_in_the_slack_and_makes_no_tick_late() -> None:
+    """Ten slices of 0.2 ms given to a pacer whose ticks leave ~0.9 ms of slack each: all run,
+    none forced, each started with at least its own length left before the tick's deadline."""
+    dt = 1e-3
+    pacer = Pacer(dt)
+    pacer.wait(0.0)
+    starts: list[float] = []
+    pacer.defer(_slices(10, 2e-4, starts))
+    for k in range(1, 31):
+        pacer.wait(k * dt)
+    report = pacer.report()
+    assert len(starts) == 10 and pacer.pending == 0
+    assert report["forced_slices"] == 0
+    assert report["deferred_slices"] == 11  # ten slices and the one that ends the iterator
+    wall_0 = pacer._anchor[0]  # noqa: SLF001 - the deadlines of the ticks
+    for start in starts[1:]:  # the first, before any was measured, had SLICE_BUDGET
+        deadline = wall_0 + math.ceil((start - wall_0) / dt) * dt
+        assert deadline - start >= 2e-4  # started with at least one slice's time left
+
+
+def test_deferred_work_without_slack_waits_then_runs_one_slice_per_tick() -> None:
+    """Ticks that arrive at their deadline (no slack): the work waits ``DEFER_MAX_AGE``, then
+    one slice runs per wait, counted as forced; finish_deferred runs the rest at once."""
+    dt = 1e-3
+    pacer = Pacer(dt)
+    starts: list[float] = []
+    anchor = time.perf_counter()
+    pacer.wait(0.0)
+    pacer.defer(_slices(50, 1e-5, starts))
+    given = time.perf_counter()
+    k = 0
+    while time.perf_counter() - given < DEFER_MAX_AGE + 0.02:  # about 20 waits past the age
+        k += 1
+        while time.perf_counter() < anchor + k * dt + 1e-4:  # arrive just after the deadline
+            pass
+        pacer.wait(k * dt)
+    assert starts and min(starts) - given >= DEFER_MAX_AGE
+    ran = len(starts)
+    assert 0 < ran <= 25 < 50  # one per wait once forced, not all of them
+    assert pacer.report()["forced_slices"] == ran
+    pacer.finish_deferred()
+    assert len(starts) == 50 and pacer.pending == 0
+
+
+def test_a_simulation_without_pacing_runs_deferred_work_at_once() -> None:
+    from rollerrig.scenario import load_scenario
+    from rollerrig.simulation import HilSimulation
+
+    sim = HilSimulation(load_scenario("scenario2_imbalance_filter_smoke", ['backend="2d"']))
+    starts: list[float] = []
+    sim.defer(_slices(3, 0.0, starts))
+    assert len(starts) == 3
+    sim.set_pacing("realtime")
+    sim.defer(_slices(3, 0.0, starts))
+    assert len(starts) == 3 and sim.pacer.pending == 1
+    sim.set_pacing("fast")  # the work left runs before the pacer goes
+    assert len(starts) == 6
