@@ -9,7 +9,7 @@ Each scenario (default: every 3D smoke scenario but the braking ones) runs with 
 counted):
 
 * headless: :class:`rollerrig.simulation.HilSimulation` over the scenario's duration (or
-  ``--sim-time``);
+  ``--sim-time``; with ``--realtime-cpu N`` pinned to CPU ``N``);
 * in the dashboard (``rollerrig.dashboard.app.serve``, the simulation in its own process) with
   one Chromium page rendering the 3D scene in software WebGL (Playwright, the flags of
   ``benchmarks/dashboard_cost.py``, started ``SETTLE_S`` after the page has loaded), the same
@@ -50,11 +50,17 @@ def smoke_3d_scenarios() -> list[str]:
     return names
 
 
-def headless(name: str, sim_time: float | None) -> dict:
-    """The pacing report of a headless paced run."""
+def headless(name: str, sim_time: float | None, realtime_cpu: int | None) -> dict:
+    """The pacing report of a headless paced run (``realtime_cpu``: on that CPU alone)."""
     scenario = load_scenario(name, PACED)
     sim = HilSimulation(scenario)
-    sim.advance(scenario.config.duration if sim_time is None else sim_time)
+    affinity = allowed_cpus()
+    if realtime_cpu is not None:
+        pin_process(0, {realtime_cpu})
+    try:
+        sim.advance(scenario.config.duration if sim_time is None else sim_time)
+    finally:
+        pin_process(0, affinity)
     return sim.pacing_report()
 
 
@@ -123,10 +129,10 @@ def main() -> None:
     print(f"load average at start: {load_average()}")
     for name in args.scenarios or smoke_3d_scenarios():
         print(name, flush=True)
-        print(line("headless", headless(name, args.sim_time)), flush=True)
+        cpu = "" if args.realtime_cpu is None else f", CPU {args.realtime_cpu} alone"
+        print(line(f"headless{cpu}", headless(name, args.sim_time, args.realtime_cpu)), flush=True)
         if not args.headless_only:
             report = with_dashboard(name, args.sim_time, not args.no_browser, args.realtime_cpu)
-            cpu = "" if args.realtime_cpu is None else f", CPU {args.realtime_cpu} alone"
             print(line(f"dashboard, {page}{cpu}", report), flush=True)
 
 

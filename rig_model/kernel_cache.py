@@ -1,4 +1,5 @@
-"""Keep numba's on-disk cache of the compiled kernels consistent across modules.
+"""Keep numba's on-disk cache of the compiled kernels consistent across modules, and call a
+loaded kernel without numba's type dispatch (:func:`entry_point`).
 
 Numba caches each ``@njit(cache=True)`` function under a stamp of *its own* source file only: a
 kernel that calls compiled functions of another module (``rig_kernel.rig_evaluate`` calls
@@ -12,7 +13,7 @@ the last flush, so they compile again on first use.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import ModuleType
 
@@ -50,3 +51,15 @@ def flush_stale(module: ModuleType, sources: Iterable[str | Path]) -> bool:
     except OSError:
         return False
     return True
+
+
+def entry_point(kernel: Callable) -> Callable:
+    """The compiled entry point of ``kernel``'s only compiled signature: a call without numba's
+    type dispatch (the typing of the 40-odd arrays of ``rig_kernel.rig_evaluate``'s arguments costs
+    about 1 us per call, 9000 calls per simulated second). The arguments must keep the types of
+    that signature (the model passes the same buffers every time); with several signatures, or
+    none, ``kernel`` itself."""
+    signatures = getattr(kernel, "signatures", [])
+    if len(signatures) != 1:
+        return kernel
+    return kernel.overloads[signatures[0]].entry_point

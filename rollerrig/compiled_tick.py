@@ -66,7 +66,7 @@ from rollerrig.hil_blocks.wheelset import wheelset_step
 from rollerrig.hil_blocks.wsp import Wsp, wsp_probe_step, wsp_reset_probe, wsp_step
 from rollerrig.rig_model.base import vehicle as vehicle_module
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
-from rollerrig.rig_model.kernel_cache import flush_stale
+from rollerrig.rig_model.kernel_cache import entry_point, flush_stale
 
 #: The plain functions of the tick's blocks (and the helpers they call), made callable from
 #: nopython code: ``register_jitable`` registers an overload of the function object itself.
@@ -388,8 +388,10 @@ class CompiledTick:
         self._mu = np.zeros((2, n))
         self._row = np.zeros(ROW_LENGTH)
         self._torques = np.zeros((2, n))
-        # load (or compile) the kernel now, on copies, not in the first period of the run
+        # load (or compile) the kernel now, on copies, not in the first period of the run; then
+        # call it without numba's type dispatch (the same buffers every tick)
         _tick(0.0, 0.0, 0.0, 0.0, *_copies(self._arguments(d.filter.enabled)))
+        self._kernel = entry_point(_tick)
 
     def _arguments(self, bank_enabled: bool) -> tuple:
         """The kernel's arguments after ``t, demand, pressure_demand, grade``."""
@@ -433,7 +435,7 @@ class CompiledTick:
         self._mu[0], self._mu[1] = mu_static, mu_dynamic
         demand = d.demand.step_values(t)
         pressure_demand = d.brake_demand.step_values(t)
-        status = _tick(t, demand, pressure_demand, grade, *self._arguments(d.filter.enabled))
+        status = self._kernel(t, demand, pressure_demand, grade, *self._arguments(d.filter.enabled))
         if status != OK:  # the interpreted blocks raise their own error
             for e, w_rm, force in zip(d.estimators, m.roller_speed, m.support_force, strict=True):
                 e.step_values(w_rm, force)

@@ -17,6 +17,7 @@ import exudyn.solver
 import numpy as np
 
 from rollerrig.rig_model.exudyn_rig import kernel as rig_kernel
+from rollerrig.rig_model.kernel_cache import entry_point
 
 #: Exudyn's own threshold of its check for memory allocations during a solve
 #: (``exudyn.solver.solverCheckMemoryAllocationsThreshold``, read when the module is imported).
@@ -50,7 +51,7 @@ class ForceObject:
         type dispatch."""
         self._bogie_index = bogie_index
         self._generalize(q, bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized)
-        self._generalize = rig_kernel.entry_point(rig_kernel.generalized_forces)
+        self._generalize = entry_point(rig_kernel.generalized_forces)
 
     @staticmethod
     def expect_allocations(steps: int) -> None:

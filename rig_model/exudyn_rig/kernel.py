@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable
 
 import numpy as np
 from numba import njit
@@ -190,18 +189,6 @@ def generalized_forces(
         out[12 + j] = 0.0
         out[15 + j] = scratch[0, j] * loads[b] + scratch[1, j] * loads[b + 1] + scratch[2, j] * loads[b + 2]
     out[18], out[19] = loads[LOAD_ROLLER[0]], loads[LOAD_ROLLER[1]]
-
-
-def entry_point(kernel: Callable) -> Callable:
-    """The compiled entry point of ``kernel``'s only compiled signature: a call without numba's
-    type dispatch (the typing of the 40-odd arrays of :func:`rig_evaluate`'s arguments costs
-    about 1 us per call, 9000 calls per simulated second). The arguments must keep the types of
-    that signature (the model passes the same buffers every time); with several signatures, or
-    none, ``kernel`` itself."""
-    signatures = getattr(kernel, "signatures", [])
-    if len(signatures) != 1:
-        return kernel
-    return kernel.overloads[signatures[0]].entry_point
 
 
 # rig_evaluate carries compiled code of the contact kernels (and the profile constants they use) in

@@ -65,6 +65,7 @@ from rollerrig.rig_model.exudyn_rig.parameters import (
     rig_parameters,
 )
 from rollerrig.rig_model.exudyn_rig.views import RigViews
+from rollerrig.rig_model.kernel_cache import entry_point
 from rollerrig.rig_model.sensors import RigMeasurements, RigTruth, Sensors
 
 
@@ -152,7 +153,7 @@ class RigModel(RigViews):
         self._evaluate_current()
         if self._force_object is not None:
             self._force_object.bind(self.system.bogie_ode2, self._current()[0])
-        self._kernel = rig_kernel.entry_point(rig_kernel.rig_evaluate)
+        self._kernel = entry_point(rig_kernel.rig_evaluate)
         self.contact.calls, self.contact.seconds = 0, 0.0  # contact_share counts from here
 
     # ---------------------------------------------------------------------------------- ports
