@@ -408,6 +408,32 @@ def test_session_survives_a_failing_factory(isolation: str) -> None:
     assert not session.alive
 
 
+@pytest.mark.parametrize("isolation", ["thread", "process"])
+def test_a_paced_session_publishes_while_it_runs(isolation: str) -> None:
+    """Paced in real time, the snapshots are made in the slack of the ticks' waits
+    (``HilSimulation.defer``): they still come while the run goes on, the history ends with the
+    whole record, and the pacer counts the slices it ran."""
+    session = SimulationSession(
+        smoke_2d, lambda sim: [], isolation=isolation, pacing="realtime", duration=1.0
+    )
+    try:
+        session.start()
+        seen = set()
+        end = time.monotonic() + 30.0
+        while (snap := session.snapshot()).state in ("paused", "running") and time.monotonic() < end:
+            if snap.state == "running" and snap.time > 0.0:
+                seen.add(snap.version)
+            time.sleep(0.01)
+        assert snap.state == "finished", snap
+        assert len(seen) >= 10  # 1 s in real time, about 25 snapshots a second
+        report = session.snapshot().pacing_report
+        assert report["deferred_slices"] >= 5 * len(seen)  # five slices each
+        record = session.call(lambda sim: sim.record()).result(30.0)
+        assert session.history.total == len(record["time"])
+    finally:
+        session.close()
+
+
 def test_a_failing_first_build_raises_in_the_constructor() -> None:
     with pytest.raises(RuntimeError, match="model build failed"):
         SimulationSession(failing_factory, lambda sim: [], isolation="process")
