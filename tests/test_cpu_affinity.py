@@ -84,3 +84,13 @@ def test_a_session_keeps_its_cpu_to_the_simulation_process() -> None:
             session.close()
         pin_process(0, before)
     assert os.sched_getaffinity(0) == before
+
+
+def test_the_dashboard_refuses_a_cpu_it_may_not_use(capsys: pytest.CaptureFixture[str]) -> None:
+    """``rollerrig dashboard --realtime-cpu N`` checks N before it starts anything."""
+    from rollerrig.dashboard.app import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--realtime-cpu", "4096", "--port", "0"])
+    assert exit_info.value.code == 2
+    assert "--realtime-cpu: realtime CPU 4096 is not one this process may use" in capsys.readouterr().err
