@@ -22,13 +22,13 @@ the next tick (:meth:`Pacer.resume_after_pause`).
 dashboard's snapshot of the state, a young-generation garbage collection) must not run between
 two ticks in place of a tick: done at a chunk boundary, 1-3 ms of it made the ticks of the next
 few milliseconds late (with the simulation on a CPU of its own, :mod:`rollerrig.cpu_affinity`:
-4.5-7.4 % of the ticks of a paced dashboard run with a Chromium page, 1.2-2.4 % in the slack). Given to the
-pacer as an iterator of slices, it runs one slice at a time inside the waits, only while the
-time left before the deadline exceeds what a slice took (:attr:`Pacer.slice_budget`: the
-``SLICE_QUANTILE`` of the last ``SLICE_MEMORY`` slices; ``SLICE_BUDGET`` before the first). So
-it costs no deadline as long as the model leaves slack; when it leaves none for
-``DEFER_MAX_AGE`` seconds, the next slice runs anyway (a model slower than real time still
-publishes; the ticks it delays are counted as overruns).
+4.5-7.4 % of the ticks of a paced dashboard run with a Chromium page, 1.2-2.4 % in the slack).
+Given to the pacer as an iterator of slices, it runs one slice at a time inside the waits, only
+while the time left before the deadline exceeds what a slice took (:attr:`Pacer.slice_budget`:
+the ``SLICE_QUANTILE`` of the last ``SLICE_MEMORY`` slices; ``SLICE_BUDGET`` before the first).
+So it costs no deadline as long as the model leaves slack; once a work has waited
+``DEFER_MAX_AGE`` seconds, a slice that finds no slack runs anyway, one per wait (a model slower
+than real time still publishes; the ticks it delays are counted as overruns).
 """
 
 from __future__ import annotations
@@ -102,14 +102,15 @@ class Pacer:
                 pass
 
     def _run_slices(self, deadline: float) -> float:
-        """Slices of the deferred work while they fit before ``deadline`` (one in any case when
-        the oldest work waited ``DEFER_MAX_AGE``); returns the clock after them."""
+        """Slices of the deferred work while they fit before ``deadline``, else one, forced, when
+        the oldest work has waited ``DEFER_MAX_AGE``; returns the clock after them."""
         now = time.perf_counter()
         budget = self.slice_budget
         while self._deferred:
             work, given = self._deferred[0]
-            forced = now - given > DEFER_MAX_AGE
-            if not forced and deadline - now < budget:
+            fits = deadline - now >= budget
+            forced = not fits and now - given > DEFER_MAX_AGE
+            if not (fits or forced):
                 break
             if next(work, StopIteration) is StopIteration:
                 self._deferred.popleft()

@@ -103,3 +103,29 @@ def test_a_simulation_without_pacing_runs_deferred_work_at_once() -> None:
     assert len(starts) == 3 and sim.pacer.pending == 1
     sim.set_pacing("fast")  # the work left runs before the pacer goes
     assert len(starts) == 6
+
+
+def test_one_slow_slice_does_not_hold_back_the_rest() -> None:
+    """The budget is a quantile of the recent slices, not their maximum: after one slice of 2 ms
+    (more than a tick's slack) the next waits for ``DEFER_MAX_AGE`` and runs forced, and from
+    then on the quick slices fit the slack again (a maximum would force every one of them)."""
+    dt = 1e-3
+    pacer = Pacer(dt)
+    pacer.wait(0.0)
+
+    def work() -> Iterator[None]:
+        end = time.perf_counter() + 2e-3
+        while time.perf_counter() < end:
+            pass
+        yield
+        for _ in range(20):
+            yield
+
+    pacer.defer(work())
+    k = 0
+    while pacer.pending and k < 1000:
+        k += 1
+        pacer.wait(k * dt)
+    assert pacer.pending == 0
+    assert pacer.report()["forced_slices"] == 1
+    assert pacer.slice_budget < 1e-3
