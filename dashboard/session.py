@@ -319,7 +319,6 @@ class SessionLoop:
         now = time.perf_counter()
         self._meter.add(now, self._sim.t)
         if self._state != "running":
-            self._sim.finish_deferred()
             self._publish()
         elif now - self._published >= self.settings.publish_period and not self._publishing:
             # paced: in the slack of the coming ticks' waits, not in place of a tick (at once
@@ -335,10 +334,11 @@ class SessionLoop:
             pass
 
     def _publish_slices(self, collect: bool) -> Iterator[None]:
-        """The snapshot as slices of work (``rollerrig.pacing.Pacer.defer``): the poses; the
-        contacts (the state is that of the poses: a slice runs in a tick's wait, before the tick,
-        and the next one in a later wait); the rows recorded since the last snapshot; the
-        message; with ``collect``, a young-generation garbage collection."""
+        """The snapshot as slices of work (``rollerrig.pacing.Pacer.defer``): the poses (the
+        snapshot's time is theirs); the contacts (those of a later tick when the slack of one
+        wait does not hold both slices: a millisecond, not seen in the scene); the rows recorded
+        since the last snapshot; the message; with ``collect``, a young-generation garbage
+        collection."""
         sim = self._sim
         first, rows, t_state = self._seen, {}, float(sim.t)  # the time of the poses
         try:
