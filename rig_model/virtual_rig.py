@@ -429,6 +429,15 @@ class VirtualRigSet:
             [r.support_force for r in self.rigs],
         )
 
+    def prepared(self) -> bool:
+        """Nothing to do ahead of need (:meth:`prepare`)."""
+        return self.sensors.prepared
+
+    def prepare(self) -> bool:
+        """Work done ahead of need, when the caller has time (a noise block,
+        :meth:`rollerrig.rig_model.sensors.Sensors.prepare`); True if something was done."""
+        return self.sensors.prepare()
+
     def apply(self, roller_torques_scaled: Sequence[float], motor_torques_scaled: Sequence[float]) -> None:
         """Hold these roller torques (about +y) and bogie motor torques [N m, scaled]."""
         if len(roller_torques_scaled) != self._n or len(motor_torques_scaled) != self._n:

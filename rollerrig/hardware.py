@@ -32,6 +32,12 @@ class Hardware(Protocol):
 
     def measure(self) -> RigMeasurements: ...
 
+    def prepared(self) -> bool:
+        """Nothing to do ahead of need (:meth:`prepare`)."""
+
+    def prepare(self) -> bool:
+        """Work done ahead of need (a noise block), when the caller has time; True if any."""
+
     def apply(
         self, roller_torques_scaled: Sequence[float], motor_torques_scaled: Sequence[float]
     ) -> None: ...
@@ -77,6 +83,12 @@ class CombinedRig:
             a.roller_angle + b.roller_angle,
             a.support_force + b.support_force,
         )
+
+    def prepared(self) -> bool:
+        return self.primary.prepared() and self.secondary.prepared()
+
+    def prepare(self) -> bool:
+        return self.primary.prepare() or self.secondary.prepare()
 
     def apply(self, roller_torques_scaled: Sequence[float], motor_torques_scaled: Sequence[float]) -> None:
         n = self._n

@@ -140,6 +140,7 @@ class HilSimulation:
         self.wall_time = 0.0
         self._stop = False
         self.pacer = Pacer(self.dt) if (pacing or cfg.pacing) == "realtime" else None
+        self._preparing = False  # the rig's work ahead of need is in the pacer's deferred work
         # imbalance force [N, scaled] -> its torque at the wheel [N m, full scale] (the record)
         self._torque_per_force = scenario.vehicle.wheelset.nominal_wheel_radius * scenario.rig.scaling.force
         self._phi_T = scenario.rig.scaling.torque  # delivered motor torque [N m]: scaled -> full scale
@@ -182,6 +183,10 @@ class HilSimulation:
         row += measured
         self.recorder.append(row)
         self.ticks += 1
+        if self.pacer is not None and not self._preparing and not self.rig.prepared():
+            # paced: the rig's work ahead of need (noise blocks) in the slack of the next waits
+            self._preparing = True
+            self.pacer.defer(self._prepare_work())
         if self.diagram.at_standstill and not self.stopped_at_standstill:
             self.stopped_at_standstill = True  # a braking run ends here (hil.standstill_speed)
             self.request_stop()
@@ -263,6 +268,14 @@ class HilSimulation:
             self.pacer = None
         elif self.pacer is None:
             self.pacer = Pacer(self.dt)
+
+    def _prepare_work(self) -> Iterator[None]:
+        """The rig's work ahead of need, one piece (a noise block) per slice."""
+        while self.rig.prepare():
+            if self.rig.prepared():
+                break
+            yield
+        self._preparing = False
 
     def defer(self, work: Iterator[None]) -> None:
         """Run ``work``, an iterator whose every ``next`` is one slice of work outside the HIL loop,

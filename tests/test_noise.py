@@ -113,3 +113,23 @@ def test_refill_lead_staggers_the_work_not_the_sequence(monkeypatch):
     assert made[256] == [block - 256, 2 * block - 256, 3 * block - 256]
     with pytest.raises(ValueError, match="lead"):
         MeasurementNoise(cfg, dt=1e-3, seed=4, lead=block)
+
+
+def test_prepare_makes_the_next_block_early_and_changes_nothing_drawn():
+    """``prepare`` at any tick (as a paced run does in a wait's slack) makes the next block once
+    and leaves the sequence as it is; the block is then not made again at the lead's tick."""
+    cfg = SensorNoiseConfig(enabled=True)
+    n_ticks = 3 * MeasurementNoise.BLOCK + 5
+    reference = MeasurementNoise(cfg, dt=1e-3, seed=9, lead=100)
+    expected = np.array([reference.step_values() for _ in range(n_ticks)])
+    noise = MeasurementNoise(cfg, dt=1e-3, seed=9, lead=100)
+    made = []
+    drawn = []
+    for tick in range(n_ticks):
+        if tick % 97 == 3:  # now and then, at ticks unrelated to the blocks
+            made.append(noise.prepare())
+            assert noise.prepared and not noise.prepare()  # once per block
+        drawn.append(noise.step_values())
+    assert np.array_equal(np.array(drawn), expected)
+    assert sum(made) == 3  # one per block after the first (made by reset)
+    assert MeasurementNoise(cfg.model_copy(update={"enabled": False}), 1e-3, seed=1).prepared

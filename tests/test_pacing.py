@@ -9,6 +9,8 @@ import math
 import time
 from collections.abc import Iterator
 
+import numpy as np
+
 from rollerrig.pacing import DEFER_MAX_AGE, LATE_TOLERANCE, Pacer
 
 
@@ -129,3 +131,23 @@ def test_one_slow_slice_does_not_hold_back_the_rest() -> None:
     assert pacer.pending == 0
     assert pacer.report()["forced_slices"] == 1
     assert pacer.slice_budget < 1e-3
+
+
+def test_a_paced_run_prepares_its_noise_in_the_slack_and_records_the_same() -> None:
+    """Paced, the rigs' next noise blocks are made in the waits' slack (``HilSimulation``'s
+    deferred work; a block made at once in a tick cost 0.3-0.5 ms there): the pacer ran slices
+    and the record is that of the same run as fast as possible, to the last bit."""
+    from rollerrig.scenario import load_scenario
+    from rollerrig.simulation import HilSimulation
+
+    overrides = ['backend="2d"']  # 1.3 s: past the first noise block (1024 ticks)
+    fast = HilSimulation(load_scenario("scenario2_imbalance_filter_smoke", overrides))
+    fast.advance(1.3)
+    paced = HilSimulation(
+        load_scenario("scenario2_imbalance_filter_smoke", [*overrides, 'pacing="realtime"'])
+    )
+    paced.advance(1.3)
+    assert paced.pacing_report()["deferred_slices"] >= 4  # a block per wheelset at least
+    a, b = fast.record(), paced.record()
+    assert a.keys() == b.keys()
+    assert all(np.array_equal(a[k], b[k], equal_nan=True) for k in a)

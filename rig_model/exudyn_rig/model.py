@@ -176,6 +176,15 @@ class RigModel(RigViews):
             self._support[:, 0],
         )
 
+    def prepared(self) -> bool:
+        """Nothing to do ahead of need (:meth:`prepare`)."""
+        return self.sensors.prepared
+
+    def prepare(self) -> bool:
+        """Work done ahead of need, when the caller has time (:meth:`.Sensors.prepare`: a noise
+        block); True if something was done."""
+        return self.sensors.prepare()
+
     def apply(self, roller_torques_scaled: Sequence[float], motor_torques_scaled: Sequence[float]) -> None:
         """Hold these roller torques (about +y) and bogie motor torques (about each axle) [N m], once
         a HIL period (realistic devices: what the drives of :attr:`drives` deliver)."""

@@ -97,6 +97,16 @@ class Sensors:
         self._latency.reset()
         self._last = None
 
+    @property
+    def prepared(self) -> bool:
+        """Every noise generator has its next block."""
+        return all(n.prepared for n in self._noise)
+
+    def prepare(self) -> bool:
+        """Make the next block of one noise generator that has none yet
+        (:meth:`rollerrig.rig_model.sensors.noise.MeasurementNoise.prepare`); True if one was made."""
+        return any(n.prepare() for n in self._noise)
+
     def read(
         self,
         time: float,

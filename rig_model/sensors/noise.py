@@ -51,7 +51,9 @@ class MeasurementNoise:
     :meth:`reset`; each next one ``lead`` ticks before the current one runs out (0 <= lead <
     ``BLOCK``), so that the generators of several wheelsets, given different leads, refill in
     different ticks instead of all in one (a refill costs about 0.1-0.3 ms, the budget of a whole
-    HIL period is 1 ms). The lead changes when the work is done, not the sequence.
+    HIL period is 1 ms; 0.32-0.53 ms measured inside a 3D run). :meth:`prepare` makes the next
+    block earlier, when the caller has time for it (a paced run: in the slack of a tick's wait).
+    The lead and ``prepare`` change when the work is done, not the sequence.
     """
 
     BLOCK = 1024
@@ -101,6 +103,18 @@ class MeasurementNoise:
         """The next ``BLOCK`` samples, scaled: two lists of floats."""
         return (self._gain * self._filtered(self.BLOCK)).tolist()
 
+    @property
+    def prepared(self) -> bool:
+        """The next block is made (or there is none to make: noise off)."""
+        return not self.config.enabled or self._pending is not None
+
+    def prepare(self) -> bool:
+        """Make the next block now if it is not made yet; True if this call made it."""
+        if not self.config.enabled or self._pending is not None:
+            return False
+        self._pending = self._block()
+        return True
+
     def step(self) -> NoiseSample:
         """Noise to add to this tick's ``w_rm`` [rad/s] and ``T_mis`` [N, scaled]."""
         return NoiseSample(*self.step_values())
@@ -110,7 +124,7 @@ class MeasurementNoise:
         if not self.config.enabled:
             return 0.0, 0.0
         i = self._next
-        if i == self._refill_at:
+        if i == self._refill_at and self._pending is None:
             self._pending = self._block()
         if i == self.BLOCK:
             self._buffer, self._pending = self._pending, None
