@@ -110,7 +110,7 @@ class MeasurementNoise:
 
     def prepare(self) -> bool:
         """Make the next block now if it is not made yet; True if this call made it."""
-        if not self.config.enabled or self._pending is not None:
+        if self.prepared:
             return False
         self._pending = self._block()
         return True
@@ -124,8 +124,8 @@ class MeasurementNoise:
         if not self.config.enabled:
             return 0.0, 0.0
         i = self._next
-        if i == self._refill_at and self._pending is None:
-            self._pending = self._block()
+        if i == self._refill_at:
+            self.prepare()
         if i == self.BLOCK:
             self._buffer, self._pending = self._pending, None
             i = 0
