@@ -104,7 +104,8 @@ class ModelConfig(StrictModel):
     ``contact_geometry``: ``"exact"`` scans the wheel grid for the roots of eq (12) at every
     evaluation; ``"tabulated"`` looks them up in a table built at start over the reachable lateral
     offset, yaw and roll and refines them exactly, falling back to the scan outside the table or
-    where its roots change (:mod:`rollerrig.rig_model.contact.kernels.tabulated`, docs/realtime.md).
+    where its roots change (:mod:`rollerrig.rig_model.contact.kernels.tabulated`;
+    docs/scenarios.md, "Tabulated contact geometry").
     """
 
     weight_offset_factor: Annotated[float, Field(gt=-1.0, le=10.0)] | None = None
