@@ -543,11 +543,12 @@ def _interval_max(values: np.ndarray, second: np.ndarray, sub_step: float) -> np
 
 def pack_bounds(wheel: Profile, wheel_y: np.ndarray, roller: Profile, bin_width: float) -> np.ndarray:
     """Pose-independent data of :func:`_gap_window`, packed: ``[n, blocks, w_max (blocks), y0,
-    width, levels, bins, sparse table (levels x bins)]``. The wheel grid of ``n`` points is cut
+    width, levels, bins, sparse table (levels x bins), r_top]``. The wheel grid of ``n`` points is cut
     into blocks of ``GAP_BLOCK`` intervals; ``w_max[b]`` bounds the wheel radius on block ``b``.
     The sparse table holds, per level ``l``, the maximum roller radius over the bins
     ``[j, j + 2^l)`` of ``width`` from ``y0`` across the roller's domain (a range maximum in two
-    look-ups)."""
+    look-ups); ``r_top`` bounds the roller radius on its whole domain (the first test of a
+    block)."""
     t = np.linspace(0.0, 1.0, BOUND_SUBSAMPLES + 1)
     ya, yb = wheel_y[:-1, None], wheel_y[1:, None]
     w, _, wpp = wheel.eval(ya + (yb - ya) * t)
@@ -564,7 +565,7 @@ def pack_bounds(wheel: Profile, wheel_y: np.ndarray, roller: Profile, bin_width:
         half = 1 << (level - 1)
         table[level, : bins - half] = np.maximum(table[level - 1, : bins - half], table[level - 1, half:])
     head = [wheel_y.size, blocks, *w_max, roller.y_min, bin_width, levels, bins]
-    return np.concatenate([head, table.ravel()])
+    return np.concatenate([head, table.ravel(), [table[0].max()]])
 
 
 @njit(cache=True, error_model="numpy")
@@ -615,10 +616,20 @@ def _gap_window(pose: Arr, grid: Arr, bounds: Arr, max_penetration: float) -> tu
     s_lat = math.hypot(r21, r23)
     den = r12 * r12 + r32 * r32
     y_mid = -(gx * r12 + gz * r32) / den if den > 0.0 else math.nan  # where |C_xz| is least
+    r_top = bounds[bounds.size - 1]
     first, last = -1, -1
     for b in range(blocks):
         ya, yb = y[b * GAP_BLOCK], y[min((b + 1) * GAP_BLOCK, n - 1)]
         w_max = bounds[2 + b]
+        ax, az = gx + r12 * ya, gz + r32 * ya
+        bx, bz = gx + r12 * yb, gz + r32 * yb
+        d2 = min(ax * ax + az * az, bx * bx + bz * bz)
+        if ya < y_mid and y_mid < yb:
+            mx, mz = gx + r12 * y_mid, gz + r32 * y_mid
+            d2 = mx * mx + mz * mz
+        top_radius = w_max + r_top + limit  # with the roller's largest radius: a quick first test
+        if not (top_radius > 0.0 and d2 <= top_radius * top_radius):
+            continue
         reach = w_max * s_lat + lateral
         cya, cyb = gy + r22 * ya, gy + r22 * yb
         lo, hi = min(cya, cyb) - reach, max(cya, cyb) + reach
@@ -628,12 +639,6 @@ def _gap_window(pose: Arr, grid: Arr, bounds: Arr, max_penetration: float) -> tu
         reach_radius = w_max + r_max + limit
         if not reach_radius > 0.0:
             continue
-        ax, az = gx + r12 * ya, gz + r32 * ya
-        bx, bz = gx + r12 * yb, gz + r32 * yb
-        d2 = min(ax * ax + az * az, bx * bx + bz * bz)
-        if ya < y_mid and y_mid < yb:
-            mx, mz = gx + r12 * y_mid, gz + r32 * y_mid
-            d2 = mx * mx + mz * mz
         if d2 <= reach_radius * reach_radius:
             if first < 0:
                 first = b
