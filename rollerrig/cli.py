@@ -16,7 +16,7 @@
 ``SCENARIO`` is a file or the name of a shipped scenario (``scenario1_hunting``, ``rollerrig
 list``). ``run`` writes into DIR (default ``results/<name>``) the files of
 :mod:`rollerrig.results`, provenance included; a DIR that already holds a run is refused
-unless ``--overwrite`` (:func:`rollerrig.results.claim_output_folder`); ``check`` compares
+unless ``--overwrite`` (:func:`rollerrig.results.check_output_folder`); ``check`` compares
 DIR/metrics.json with the ``[acceptance]`` table of DIR/config.toml (or ``--scenario``), as
 :func:`rollerrig.metrics.run_criteria` fits it to the run, and prints a table; ``validate``
 loads a scenario, vehicle or rig file (and the files it names) without running anything;
@@ -139,7 +139,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _run(args: argparse.Namespace) -> int:
     from rollerrig.metrics import SUMMARY_KEYS
-    from rollerrig.results import claim_output_folder, run_and_write
+    from rollerrig.results import check_output_folder, prepare_output_folder, run_and_write
     from rollerrig.scenario import load_scenario
     from rollerrig.simulation import HilSimulation
 
@@ -150,7 +150,7 @@ def _run(args: argparse.Namespace) -> int:
         overrides.append("output.plots=false")
     scenario = load_scenario(args.scenario, overrides)
     out = args.out or Path("results") / scenario.config.name
-    claim_output_folder(out, overwrite=args.overwrite)
+    check_output_folder(out, scenario, overwrite=args.overwrite)
     c = scenario.config
     print(f"rollerrig: {c.name} ({c.backend}, {c.duration} s) -> {out}")
     start_time, start = datetime.now(UTC), time.perf_counter()
@@ -164,6 +164,7 @@ def _run(args: argparse.Namespace) -> int:
     except Exception as exc:  # noqa: BLE001 - reported as one message
         print(f"rollerrig run: could not build the model: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    prepare_output_folder(out, overwrite=args.overwrite)  # only now: a failed build loses nothing
     metrics = run_and_write(out, sim, start_time, start, progress=not args.quiet)
     if sim.failure is not None:
         print(f"rollerrig: run stopped: {sim.failure}", file=sys.stderr)

@@ -43,9 +43,11 @@ if TYPE_CHECKING:
     from rollerrig.simulation import HilSimulation
 
 __all__ = [
+    "RUN_FILES",
     "RUN_MARKERS",
-    "claim_output_folder",
+    "check_output_folder",
     "flatten",
+    "prepare_output_folder",
     "read_csv",
     "read_timeseries",
     "run_and_write",
@@ -292,33 +294,82 @@ def write_results(
 
 #: The files whose presence means a folder holds a run (written first and last by a run).
 RUN_MARKERS = ("config.toml", "metrics.json")
+#: Every file a run may write into its folder (:func:`write_results`; names and glob patterns).
+RUN_FILES = (
+    "config.toml", "vehicle.toml", "rig.toml", "metrics.json", "timeseries.csv", "channels.csv",
+    "timeseries.mat", "wheel_profile.*", "roller_profile.*", "*.png",
+)  # fmt: skip
 #: What a previous run left that a new run in the same folder may not write again (a run with
 #: ``output.plots`` off, no MATLAB file, no CSV): removed by ``--overwrite`` so that nothing in the
 #: folder is from another run.
 _RUN_OUTPUTS = ("metrics.json", "timeseries.csv", "channels.csv", "timeseries.mat", "*.png")
+#: The file that marks a campaign's folder (:mod:`rollerrig.campaign_store`).
+_CAMPAIGN_MARKER = "sweep.toml"
 
 
-def claim_output_folder(out_dir: Path, overwrite: bool = False) -> None:
-    """Create ``out_dir`` for a new run. A folder that already holds a run (one of
-    :data:`RUN_MARKERS`) is a :class:`ConfigError` naming it and the two ways on (another
-    ``--out``, or ``--overwrite``), so that a baseline is never replaced without a word; with
-    ``overwrite`` its outputs are removed first (the config files are rewritten by the run).
+def _scenario_inputs(scenario: Scenario) -> set[Path]:
+    """The files ``scenario`` was read from: the scenario, vehicle, rig and profile files."""
+    profiles = [scenario.vehicle.wheel_profile.file, scenario.rig.roller.profile.file]
+    return {Path(f).resolve() for f in scenario.files} | {
+        resolve_data_path(f).resolve() for f in profiles if f is not None
+    }
+
+
+def check_output_folder(out_dir: Path, scenario: Scenario, overwrite: bool = False) -> None:
+    """Check, before anything is built or written, that a run of ``scenario`` may write into
+    ``out_dir``; a :class:`ConfigError` naming the folder and the files otherwise:
+
+    * a path that is a file, or below one, is refused;
+    * a folder that holds any file a run writes (:data:`RUN_FILES`: an earlier run, or a user's own
+      ``vehicle.toml``) is refused unless ``overwrite``, naming the two ways on (another ``--out``,
+      or ``--overwrite``), so that nothing is replaced without a word;
+    * a file the run would write that is one of the scenario's own inputs (its scenario, vehicle,
+      rig or profile file) is refused even with ``overwrite``, and so is a campaign's folder.
 
     Why refuse rather than pick a fresh folder: ``rollerrig check results/NAME`` and the
     documented commands name the folder, and a silently suffixed output would leave them
-    reading the old run."""
+    reading the old run. Nothing is created or removed here: :func:`prepare_output_folder` does
+    that once the model is built."""
     out_dir = Path(out_dir)
-    held = [name for name in RUN_MARKERS if (out_dir / name).is_file()]
-    if held and not overwrite:
+    for folder in (out_dir, *out_dir.parents):
+        if folder.exists() and not folder.is_dir():
+            raise ConfigError(f"{out_dir}: {folder} is a file, not a folder; choose another --out DIR")
+    if not out_dir.is_dir():
+        return
+    if (out_dir / _CAMPAIGN_MARKER).is_file():
         raise ConfigError(
-            f"{out_dir}: already holds a run ({', '.join(held)}); choose another folder with "
-            "--out DIR, or add --overwrite to replace it"
+            f"{out_dir}: holds a campaign ({_CAMPAIGN_MARKER}); a single run goes into a folder of its "
+            "own: choose another folder with --out DIR"
         )
-    if held:
-        for pattern in _RUN_OUTPUTS:
-            for stale in out_dir.glob(pattern):
-                stale.unlink()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    held = sorted({p for pattern in RUN_FILES for p in out_dir.glob(pattern) if p.is_file()})
+    if held and not overwrite:
+        what = "a run" if any(p.name in RUN_MARKERS for p in held) else "files a run writes"
+        names = ", ".join(p.name for p in held[:6]) + (", ..." if len(held) > 6 else "")
+        raise ConfigError(
+            f"{out_dir}: already holds {what} ({names}); choose another folder with --out DIR, or add "
+            "--overwrite to replace it"
+        )
+    inputs = [p for p in held if p.resolve() in _scenario_inputs(scenario)]
+    if inputs:
+        raise ConfigError(
+            f"{out_dir}: the run would overwrite {', '.join(p.name for p in inputs)}, which this scenario "
+            "reads; choose another folder with --out DIR"
+        )
+
+
+def prepare_output_folder(out_dir: Path, overwrite: bool = False) -> None:
+    """Create ``out_dir`` for a run that :func:`check_output_folder` accepted and whose model is
+    built; with ``overwrite`` the outputs of an earlier run there are removed first (the config
+    files are rewritten by the run). An error of the file system is a :class:`ConfigError`."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if overwrite:
+            for pattern in _RUN_OUTPUTS:
+                for stale in out_dir.glob(pattern):
+                    stale.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{out_dir}: cannot write the results there: {exc.strerror or exc}") from None
 
 
 def run_and_write(

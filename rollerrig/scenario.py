@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -197,6 +198,18 @@ class ScenarioConfig(StrictModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> ScenarioConfig:
+        if not _FOLDER_NAME.fullmatch(self.name):
+            raise ValueError(
+                f"name = {self.name!r} must be a plain folder name (letters, digits, '.', '_', '-', "
+                "starting with a letter or digit): a run's default folder is results/<name>"
+            )
+        steps = self.duration / self.hil.dt
+        if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6 * max(steps, 1.0):
+            last_tick = math.floor(steps + 1e-9) * self.hil.dt
+            raise ValueError(
+                f"duration = {self.duration} s must be a whole number of HIL periods hil.dt = "
+                f"{self.hil.dt} s (the run would end at the last tick, {last_tick:g} s)"
+            )
         t0, t1 = self.metrics.window
         end = self.duration if t1 is None else t1
         if not t0 < end <= self.duration + 1e-12:
@@ -231,15 +244,20 @@ def has_rig_imbalance(d: DisturbanceConfig) -> bool:
     )
 
 
+#: A scenario's name: its default results folder ``results/<name>`` (no path separators).
+_FOLDER_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario with its vehicle and rig loaded; ``source`` names the file and the
-    overrides (for messages)."""
+    overrides (for messages); ``files``: the scenario, vehicle and rig files it was read from."""
 
     config: ScenarioConfig
     vehicle: VehicleConfig
     rig: RigConfig
     source: str
+    files: tuple[Path, ...] = ()
 
     @property
     def window(self) -> tuple[float, float]:
@@ -413,4 +431,4 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     )
     vehicle = load_vehicle(vehicle_file)
     _reject_derived(data, _derived_values(config, vehicle), source)
-    return Scenario(config, vehicle, load_rig(rig_file), source)
+    return Scenario(config, vehicle, load_rig(rig_file), source, (file, vehicle_file, rig_file))
