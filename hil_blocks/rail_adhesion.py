@@ -135,6 +135,17 @@ class LineConfig(StrictModel):
     gradient: list[GradientSection] = []
     length: Annotated[float, Field(gt=0.0, le=100_000.0)] = 10_000.0
 
+    @model_validator(mode="after")
+    def _on_the_line(self) -> LineConfig:
+        for kind, sections in (("patches", self.patches), ("gradient", self.gradient)):
+            for sec in sections:
+                if sec.start >= self.length or (sec.end is not None and sec.end > self.length):
+                    raise ValueError(
+                        f"{kind} [{sec.start:g}, {sec.end}] m reaches beyond the line's end, "
+                        f"length = {self.length:g} m"
+                    )
+        return self
+
 
 def wheelset_offsets(vehicle: VehicleConfig) -> tuple[float, float, float, float]:
     """Positions of wheelsets 1..4 relative to the carbody centre [m], ``(L/2 + a, L/2 - a,
@@ -170,6 +181,11 @@ class RailAdhesion:
         self.config = config
         self.dt = dt
         self.offsets = wheelset_offsets(vehicle)
+        if max(self.offsets) >= config.length:
+            raise ValueError(
+                f"hil.line.length = {config.length:g} m is shorter than the train: its front wheelset "
+                f"starts at s = {max(self.offsets):.1f} m"
+            )
         self._adhesion = adhesion
         self._base = (adhesion.mu_static, adhesion.mu_dynamic)
         rec = config.recovery

@@ -412,6 +412,10 @@ class DisturbanceConfig(StrictModel):
     noise: SensorNoiseConfig = SensorNoiseConfig()
 
 
+#: Largest initial wheel spin speed [rad/s] the 3D rig model starts from (scaled rig).
+MAX_INITIAL_WHEEL_SPEED = 400.0
+
+
 class RigModelConfig(StrictModel):
     """Everything :class:`rollerrig.rig_model.exudyn_rig.model.RigModel` needs: vehicle (full scale), rig
     (scaled), model options, solver, disturbances, devices and the initial wheel speed [rad/s] (paper:
@@ -423,7 +427,7 @@ class RigModelConfig(StrictModel):
     solver: SolverConfig = SolverConfig()
     disturbances: DisturbanceConfig = DisturbanceConfig()
     devices: DevicesConfig = DevicesConfig()
-    initial_wheel_speed: Annotated[float, Field(ge=0.0, le=400.0)] = 150.0
+    initial_wheel_speed: Annotated[float, Field(ge=0.0, le=MAX_INITIAL_WHEEL_SPEED)] = 150.0
 
 
 def load_rig_model(

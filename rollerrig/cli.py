@@ -47,11 +47,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rollerrig import __version__
-from rollerrig.rig_model.base.config import ConfigError, load_toml, read_toml
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, load_toml, read_toml
 from rollerrig.rig_model.base.rig import load_rig
 from rollerrig.rig_model.base.vehicle import load_vehicle
 
 if TYPE_CHECKING:
+    from rollerrig.scenario import Scenario
     from rollerrig.sweep import Sweep
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -219,6 +220,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from rollerrig.rig_model.profiles import build_profile
     from rollerrig.scenario import load_scenario, resolve_scenario_path
     from rollerrig.sweep import load_sweep, resolve_sweep_path
 
@@ -241,20 +243,44 @@ def _validate(args: argparse.Namespace) -> int:
         return EXIT_OK
     if ("name" in data and "duration" in data) or args.overrides:
         s = load_scenario(path, args.overrides)
+        seconds = _build_check(s)
         c = s.config
         print(
             f"{path}: valid scenario '{c.name}' (backend {c.backend}, duration {c.duration} s, "
-            f"solver {c.solver.kind} h = {c.solver.step} s, HIL dt = {c.hil.dt} s, window {list(s.window)} s)"
+            f"solver {c.solver.kind} h = {c.solver.step} s, HIL dt = {c.hil.dt} s, "
+            f"window {list(s.window)} s; model built in {seconds:.1f} s)"
         )
     elif "scale" in data and "roller" in data:
-        load_rig(path.resolve())
-        print(f"{path}: valid rig file")
+        rig = load_rig(path.resolve())
+        build_profile(rig.roller.profile, rig.roller.radius, rig.scaling.phi_L, body="roller")
+        print(f"{path}: valid rig file (roller profile read)")
     elif "carbody" in data or "wheelset" in data:
-        load_vehicle(path.resolve())
-        print(f"{path}: valid vehicle file")
+        vehicle = load_vehicle(path.resolve())
+        phi = load_rig(DATA_DIR / "rigs" / "mdm_1to5.toml").scaling.phi_L  # the shipped rig's scale
+        radius = vehicle.wheelset.nominal_wheel_radius / phi
+        build_profile(vehicle.wheel_profile, radius, phi, body="wheel")
+        print(f"{path}: valid vehicle file (wheel profile read)")
     else:
         load_scenario(path)  # reports what a scenario is missing
     return EXIT_OK
+
+
+def _build_check(scenario: Scenario) -> float:
+    """Build ``scenario``'s simulation as ``run`` does, without running it, so that ``validate``
+    refuses what ``run`` would refuse before its first tick (profile files, speeds against the
+    rig's limits, radius ratios, ...); returns the build's wall time [s]. A failure is a
+    :class:`ConfigError` naming the scenario."""
+    from rollerrig.simulation import HilSimulation
+
+    start = time.perf_counter()
+    try:
+        HilSimulation(scenario)
+    except ConfigError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - reported as one message
+        cause = f"{type(exc).__name__}: {exc}"
+        raise ConfigError(f"{scenario.source}: the model cannot be built: {cause}") from None
+    return time.perf_counter() - start
 
 
 def _list(args: argparse.Namespace) -> int:

@@ -14,6 +14,7 @@ can be mailed as it is. The result folders are only read.
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import json
 import math
@@ -327,13 +328,23 @@ def render_report(runs: list[RunResult], generated: datetime | None = None) -> s
 
 def write_report(folders: list[str | Path], out: str | Path) -> Path:
     """Read every folder, then write the report to ``out`` (through a temporary file beside it,
-    so that a failure leaves an existing report as it was); returns the path."""
+    so that a failure leaves an existing report as it was); returns the path. ``out`` must name an
+    HTML file (``*.html``, ``*.htm``: never a run's ``metrics.json`` or a folder)."""
     if not folders:
         raise ConfigError("rollerrig report: give at least one results folder")
-    runs = [load_run(f) for f in folders]
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.is_dir():
+        raise ConfigError(f"--out {out} is a folder; give a file such as {out}.html")
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ConfigError(f"--out {out}: the report is an HTML page; name it *.html")
+    runs = [load_run(f) for f in folders]
     tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(render_report(runs), encoding="utf-8")
-    tmp.replace(out)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_text(render_report(runs), encoding="utf-8")
+        tmp.replace(out)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise ConfigError(f"--out {out}: cannot write it: {exc.strerror or exc}") from None
     return out

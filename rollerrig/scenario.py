@@ -79,6 +79,7 @@ from rollerrig.rig_model.base.config import (
 from rollerrig.rig_model.base.rig import RigConfig, load_rig
 from rollerrig.rig_model.base.vehicle import VehicleConfig, load_vehicle
 from rollerrig.rig_model.config import (
+    MAX_INITIAL_WHEEL_SPEED,
     DevicesConfig,
     DisturbanceConfig,
     ModelConfig,
@@ -216,6 +217,11 @@ class ScenarioConfig(StrictModel):
             raise ValueError(f"metrics.window {[t0, t1]} must lie inside [0, duration = {self.duration}] s")
         dt = self.hil.dt
         if self.backend == "3d":
+            if self.hil.initial_omega > MAX_INITIAL_WHEEL_SPEED:
+                raise ValueError(
+                    f"hil.initial_omega = {self.hil.initial_omega} rad/s is above the largest initial "
+                    f"wheel speed of the 3D rig model, {MAX_INITIAL_WHEEL_SPEED} rad/s"
+                )
             h = self.solver.step
             if self.solver.kind == "variable":
                 if h > dt * (1.0 + 1e-9):

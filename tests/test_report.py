@@ -134,6 +134,27 @@ def test_bad_input_keeps_an_existing_report(runs: list[Path], tmp_path: Path, ca
     assert out.read_text() == "previous report"
 
 
+def test_the_report_is_written_only_to_an_html_file(runs: list[Path], tmp_path: Path, capsys) -> None:
+    """--out on a folder, on a run's metrics.json or below a file: one message, nothing touched
+    (before: a traceback and a stray .tmp, or a run's metrics.json replaced by HTML)."""
+    metrics = runs[0] / "metrics.json"
+    before = metrics.read_bytes()
+    a_file = tmp_path / "afile.html"
+    a_file.write_text("mine")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for out, message in (
+        (folder, "is a folder"),
+        (metrics, "name it *.html"),
+        (a_file / "report.html", "cannot write it"),
+    ):
+        assert main(["report", str(runs[0]), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err, err
+    assert metrics.read_bytes() == before and a_file.read_text() == "mine"
+    assert list(folder.iterdir()) == [] and not list(tmp_path.glob("*.tmp"))
+
+
 def test_comparison_shows_vehicle_differences(runs: list[Path], tmp_path: Path) -> None:
     heavier = tmp_path / "heavier"
     shutil.copytree(runs[0], heavier)

@@ -1,0 +1,82 @@
+"""``rollerrig validate`` refuses what ``rollerrig run`` would refuse before its first tick.
+
+Each test fails without its fix: ``validate`` loaded the files but neither read the profile files
+they name nor built the model, so a damaged profile, an initial speed above the rig's limits or a
+line shorter than the train passed as valid; an initial speed above the 3D model's range was a raw
+pydantic dump naming an internal class; a patch beyond the line's end was accepted.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rollerrig.cli import main
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError
+from rollerrig.scenario import load_scenario
+
+SMOKE = "scenario1_hunting_smoke"
+
+
+def _rig_with_profile(tmp_path: Path, profile_text: str) -> Path:
+    """A copy of the shipped rig whose roller profile is ``profile_text``."""
+    (tmp_path / "roller.prr").write_text(profile_text)
+    rig = (
+        (DATA_DIR / "rigs" / "mdm_1to5.toml").read_text().replace('"profiles/uic60_true.prr"', '"roller.prr"')
+    )
+    assert '"roller.prr"' in rig
+    (tmp_path / "rig.toml").write_text(rig)
+    return tmp_path / "rig.toml"
+
+
+def _damaged_profile() -> str:
+    lines = (DATA_DIR / "profiles" / "uic60_true.prr").read_text().splitlines()
+    lines[len(lines) // 2] = "hello world"
+    return "\n".join(lines) + "\n"
+
+
+def test_a_damaged_profile_is_refused_by_validate_as_by_run(tmp_path: Path, capsys) -> None:
+    rig = _rig_with_profile(tmp_path, _damaged_profile())
+    assert main(["validate", str(rig)]) == 2
+    assert "roller.prr" in capsys.readouterr().err
+    scenario = (
+        (DATA_DIR / "scenarios" / f"{SMOKE}.toml").read_text().replace('"rigs/mdm_1to5.toml"', f'"{rig}"')
+    )
+    (tmp_path / "scenario.toml").write_text(scenario)
+    assert main(["validate", str(tmp_path / "scenario.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "roller.prr" in err and "hello world" in err and "Traceback" not in err
+
+
+def test_the_shipped_files_are_valid(capsys) -> None:
+    assert main(["validate", str(DATA_DIR / "rigs" / "mdm_1to5.toml")]) == 0
+    assert main(["validate", str(DATA_DIR / "vehicles" / "manchester_wagon.toml")]) == 0
+    assert main(["validate", SMOKE]) == 0
+    out = capsys.readouterr().out
+    assert "roller profile read" in out and "wheel profile read" in out and "model built" in out
+
+
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ("hil.initial_omega=300", "limits.roller_speed"),  # the rig's roller speed limit
+        ("hil.initial_omega=1e6", "largest initial wheel speed of the 3D rig model"),
+    ],
+)
+def test_a_speed_the_rig_cannot_start_from_is_refused_by_validate(setting: str, message: str, capsys) -> None:
+    assert main(["validate", SMOKE, "--set", setting]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "initial_omega" in err and "pydantic" not in err and "RigModelConfig" not in err
+
+
+def test_a_line_shorter_than_the_train_is_refused_by_validate(capsys) -> None:
+    assert main(["validate", "braking_low_adhesion_smoke", "--set", "hil.line.length=10"]) == 2
+    assert "shorter than the train" in capsys.readouterr().err
+
+
+def test_a_patch_beyond_the_lines_end_is_refused() -> None:
+    patch = "hil.line.patches=[{start = 100.0, end = 30000.0, mu_static = 0.05, mu_dynamic = 0.04}]"
+    with pytest.raises(ConfigError, match="beyond the line's end"):
+        load_scenario("braking_low_adhesion_smoke", [patch, "hil.line.length=20000"])
+    load_scenario("braking_low_adhesion_smoke", [patch, "hil.line.length=30000"])
