@@ -19,7 +19,8 @@ list``). ``run`` writes into DIR (default ``results/<name>``) the files of
 unless ``--overwrite`` (:func:`rollerrig.results.check_output_folder`); ``check`` compares
 DIR/metrics.json with the ``[acceptance]`` table of DIR/config.toml (or ``--scenario``), as
 :func:`rollerrig.metrics.run_criteria` fits it to the run, and prints a table; ``validate``
-loads a scenario, vehicle or rig file (and the files it names) without running anything;
+loads a scenario, vehicle or rig file and the files it names (profiles read, a scenario's model
+built: it refuses what ``run`` would) without running anything;
 ``list`` shows the shipped scenarios and sweeps and those below FOLDER (default: the current
 folder, :mod:`rollerrig.catalog`); ``init`` writes a working folder of editable copies
 (:mod:`rollerrig.workdir`); ``report`` writes one self-contained HTML page of result folders
@@ -201,6 +202,8 @@ def _check(args: argparse.Namespace) -> int:
     else:
         acceptance = config.acceptance
     table, notes = run_criteria(acceptance.model_dump(), metrics, config)
+    if metrics.get("note"):  # why the run has no metrics (written by rollerrig.results.write_results)
+        print(f"rollerrig check: the run's metrics.json notes: {metrics['note']}")
     for note in notes:
         print(f"rollerrig check: {note}")
     rows = check_acceptance(metrics, table)
@@ -221,7 +224,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from rollerrig.rig_model.profiles import build_profile
-    from rollerrig.scenario import load_scenario, resolve_scenario_path
+    from rollerrig.scenario import config_file_kind, load_scenario, resolve_scenario_path
     from rollerrig.sweep import load_sweep, resolve_sweep_path
 
     try:
@@ -232,7 +235,8 @@ def _validate(args: argparse.Namespace) -> int:
         except ConfigError:
             raise not_a_scenario from None
     data = read_toml(path)
-    if "scenario" in data and "duration" not in data:  # a sweep file: its runs are validated there
+    kind = config_file_kind(data)
+    if kind == "sweep":  # its runs are validated there
         sweep = load_sweep(path)
         print(
             f"{path}: a sweep file, valid: '{sweep.config.name}' over scenario {sweep.base.name}, "
@@ -241,7 +245,7 @@ def _validate(args: argparse.Namespace) -> int:
         if args.overrides:
             raise ConfigError(f"{path}: --set applies to scenarios; a sweep sets its runs' values itself")
         return EXIT_OK
-    if ("name" in data and "duration" in data) or args.overrides:
+    if kind == "scenario" or args.overrides:
         s = load_scenario(path, args.overrides)
         seconds = _build_check(s)
         c = s.config
@@ -250,11 +254,11 @@ def _validate(args: argparse.Namespace) -> int:
             f"solver {c.solver.kind} h = {c.solver.step} s, HIL dt = {c.hil.dt} s, "
             f"window {list(s.window)} s; model built in {seconds:.1f} s)"
         )
-    elif "scale" in data and "roller" in data:
+    elif kind == "rig":
         rig = load_rig(path.resolve())
         build_profile(rig.roller.profile, rig.roller.radius, rig.scaling.phi_L, body="roller")
         print(f"{path}: valid rig file (roller profile read)")
-    elif "carbody" in data or "wheelset" in data:
+    elif kind == "vehicle":
         vehicle = load_vehicle(path.resolve())
         phi = load_rig(DATA_DIR / "rigs" / "mdm_1to5.toml").scaling.phi_L  # the shipped rig's scale
         radius = vehicle.wheelset.nominal_wheel_radius / phi

@@ -409,6 +409,30 @@ def _described(description: str, overrides: list[str]) -> str:
     return f"{description} {tail}" if description else tail
 
 
+#: What to do with a file of another kind than the command expected (:func:`config_file_kind`).
+FILE_KIND_HINTS = {
+    "scenario": "run it with 'rollerrig run FILE'",
+    "sweep": "run it with 'rollerrig sweep FILE'",
+    "rig": "a scenario names it with rig = \"...\"; 'rollerrig validate FILE' checks it",
+    "vehicle": "a scenario names it with vehicle = \"...\"; 'rollerrig validate FILE' checks it",
+}
+
+
+def config_file_kind(data: dict[str, Any]) -> str | None:
+    """Which kind of rollerrig file the parsed TOML ``data`` is, by its top-level keys:
+    ``"scenario"`` (``name`` and ``duration``), ``"sweep"`` (``scenario`` without ``duration``),
+    ``"rig"`` (``scale`` and ``roller``), ``"vehicle"`` (``carbody`` or ``wheelset``), else None."""
+    if "name" in data and "duration" in data:
+        return "scenario"
+    if "scenario" in data and "duration" not in data:
+        return "sweep"
+    if "scale" in data and "roller" in data:
+        return "rig"
+    if "carbody" in data or "wheelset" in data:
+        return "vehicle"
+    return None
+
+
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Read, override and validate a scenario and load its vehicle and rig files.
 
@@ -422,6 +446,11 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     """
     file = resolve_scenario_path(path)
     raw = read_toml(file)
+    kind = config_file_kind(raw)
+    if kind not in ("scenario", None):
+        raise ConfigError(
+            f"{file}: a {kind} file, not a scenario: {FILE_KIND_HINTS[kind].replace('FILE', str(path))}"
+        )
     overrides = overrides or []
     data = apply_overrides(raw, overrides)
     source = str(file) + (f" (with --set {' '.join(overrides)})" if overrides else "")

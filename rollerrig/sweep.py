@@ -74,7 +74,14 @@ from rollerrig.provenance import decisive_config
 from rollerrig.results import toml_value
 from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, StrictModel, read_toml, validate_dict
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
-from rollerrig.scenario import Scenario, load_scenario, parse_override, resolve_scenario_path
+from rollerrig.scenario import (
+    FILE_KIND_HINTS,
+    Scenario,
+    config_file_kind,
+    load_scenario,
+    parse_override,
+    resolve_scenario_path,
+)
 from rollerrig.sensitivity import MorrisConfig, SobolConfig, design
 
 SWEEP_DIR = DATA_DIR / "sweeps"
@@ -569,7 +576,13 @@ def load_sweep(path: str | Path) -> Sweep:
     (and, for a bad scenario value, the scenario's key and rule).
     """
     file = resolve_sweep_path(path)
-    config = validate_dict(read_toml(file), SweepConfig, str(file))
+    data = read_toml(file)
+    kind = config_file_kind(data)
+    if kind not in ("sweep", None):
+        raise ConfigError(
+            f"{file}: a {kind} file, not a sweep: {FILE_KIND_HINTS[kind].replace('FILE', str(path))}"
+        )
+    config = validate_dict(data, SweepConfig, str(file))
     base = _base_scenario_path(config.scenario, file)
     planner = _Planner(config, file, base)
     axes = planner.axes()

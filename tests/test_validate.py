@@ -8,6 +8,7 @@ pydantic dump naming an internal class; a patch beyond the line's end was accept
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -80,3 +81,64 @@ def test_a_patch_beyond_the_lines_end_is_refused() -> None:
     with pytest.raises(ConfigError, match="beyond the line's end"):
         load_scenario("braking_low_adhesion_smoke", [patch, "hil.line.length=20000"])
     load_scenario("braking_low_adhesion_smoke", [patch, "hil.line.length=30000"])
+
+
+@pytest.mark.parametrize(
+    ("command", "file", "message"),
+    [
+        ("run", "rigs/mdm_1to5.toml", "a rig file, not a scenario"),
+        ("run", "vehicles/manchester_wagon.toml", "a vehicle file, not a scenario"),
+        (
+            "run",
+            "sweeps/adhesion_speed_smoke.toml",
+            "a sweep file, not a scenario: run it with 'rollerrig sweep",
+        ),
+        (
+            "sweep",
+            "scenarios/scenario1_hunting_smoke.toml",
+            "a scenario file, not a sweep: run it with 'rollerrig run",
+        ),
+    ],
+)
+def test_a_file_of_another_kind_is_one_message_naming_its_kind(
+    command: str, file: str, message: str, capsys
+) -> None:
+    assert main([command, str(DATA_DIR / file)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+
+
+def test_a_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    """Windows editors start UTF-8 files with a BOM, which tomllib refuses as a syntax error."""
+    text = (DATA_DIR / "scenarios" / f"{SMOKE}.toml").read_text()
+    (tmp_path / "bom.toml").write_bytes(
+        b"\xef\xbb\xbf"
+        + text.replace('"vehicles/', f'"{DATA_DIR}/vehicles/')
+        .replace('"rigs/', f'"{DATA_DIR}/rigs/')
+        .encode()
+    )
+    assert load_scenario(tmp_path / "bom.toml").config.name == SMOKE
+
+
+def test_check_shows_why_a_run_has_no_metrics(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    sets = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
+    assert (
+        main(
+            [
+                "run",
+                SMOKE,
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-plots",
+                *(a for s in sets for a in ("--set", s)),
+            ]
+        )
+        == 0
+    )
+    metrics = json.loads((out / "metrics.json").read_text())
+    metrics["note"] = "braking metrics: the run has no brake command"
+    (out / "metrics.json").write_text(json.dumps(metrics))
+    main(["check", str(out)])
+    assert "notes: braking metrics: the run has no brake command" in capsys.readouterr().out
