@@ -321,6 +321,7 @@ def _fmu(args: argparse.Namespace) -> int:
     from rollerrig.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
+    _build_check(scenario)  # what the FMU would refuse at its initialisation, refused here
     out = export_fmu(scenario, args.part, args.out, args.step)
     print(f"rollerrig fmu export: {scenario.config.name} --part {args.part} -> {out}")
     return EXIT_OK

@@ -142,3 +142,14 @@ def test_check_shows_why_a_run_has_no_metrics(tmp_path: Path, capsys) -> None:
     (out / "metrics.json").write_text(json.dumps(metrics))
     main(["check", str(out)])
     assert "notes: braking metrics: the run has no brake command" in capsys.readouterr().out
+
+
+def test_fmu_export_refuses_a_scenario_whose_model_cannot_be_built(tmp_path: Path, capsys) -> None:
+    """Before: the FMU was written and failed in the importer's initialisation, the reason only in
+    its debug log."""
+    out = tmp_path / "s.fmu"
+    assert (
+        main(["fmu", "export", SMOKE, "--part", "hil", "--out", str(out), "--set", "hil.initial_omega=300"])
+        == 2
+    )
+    assert "limits.roller_speed" in capsys.readouterr().err and not out.exists()
