@@ -153,3 +153,23 @@ def test_fmu_export_refuses_a_scenario_whose_model_cannot_be_built(tmp_path: Pat
         == 2
     )
     assert "limits.roller_speed" in capsys.readouterr().err and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ('hil.adhesion.mu_static="0.05"', "mu_static = '0.05': expected a number, got text"),
+        ("hil.initial_omega=true", "initial_omega = True: expected a number, got a boolean"),
+        ('output.plots="no"', "plots = 'no': expected true or false, got text"),
+        ("output.plots=1", "plots = 1: expected true or false, got a number"),
+    ],
+)
+def test_a_value_of_the_wrong_kind_is_refused_not_converted(setting: str, message: str) -> None:
+    """Before: pydantic converted them without a word (``initial_omega = true`` ran at 1 rad/s)."""
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(SMOKE, [setting])
+
+
+def test_a_whole_number_is_a_number() -> None:
+    scenario = load_scenario(SMOKE, ["duration=2", "hil.initial_omega=150", "output.plots=false"])
+    assert scenario.config.hil.initial_omega == 150.0 and scenario.config.output.plots is False

@@ -46,8 +46,10 @@ type admits None, e.g. ``bandwidth_hz = "none"`` (an infinite bandwidth)."""
 
 
 class StrictModel(BaseModel):
-    """Base of every config section: unknown keys are errors, assignments are re-validated, and
-    :data:`NONE_TEXT` is None at a key that admits None."""
+    """Base of every config section: unknown keys are errors, assignments are re-validated,
+    :data:`NONE_TEXT` is None at a key that admits None, and a scalar of the wrong kind is an
+    error (:func:`_wrong_kind`: ``mu = "0.05"``, ``enabled = "no"``, ``initial_omega = true``),
+    where pydantic would convert it without a word."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
@@ -62,7 +64,49 @@ class StrictModel(BaseModel):
             for k, v in data.items()
             if v == NONE_TEXT and k in fields and _admits_none(fields[k].annotation)
         ]
+        for k, v in data.items():
+            if k in fields and k not in nones:
+                wrong = _wrong_kind(fields[k].annotation, v)
+                if wrong:
+                    raise ValueError(f"{k} = {v!r}: {wrong}")
         return {**data, **dict.fromkeys(nones)} if nones else data
+
+
+def _scalar_kinds(annotation: Any) -> set[type]:
+    """The scalar types a field admits (``bool``, ``int``, ``float``, ``str``; a ``Literal`` its
+    values' types, a path ``str``), or ``{object}`` when it admits something else too (a table,
+    an array): then the value is left to pydantic."""
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _scalar_kinds(typing.get_args(annotation)[0])
+    if origin in (Union, types.UnionType):
+        return set().union(*(_scalar_kinds(a) for a in typing.get_args(annotation) if a is not type(None)))
+    if origin is typing.Literal:
+        return {type(v) for v in typing.get_args(annotation)}
+    if annotation in (bool, int, float, str):
+        return {annotation}
+    if annotation is Path:
+        return {str}
+    return {object}
+
+
+def _wrong_kind(annotation: Any, value: Any) -> str | None:
+    """Why ``value`` is of the wrong kind for a field of ``annotation`` (None: it is not, or it is
+    for pydantic to judge): text or a boolean for a number, text or a number for a boolean."""
+    kinds = _scalar_kinds(annotation)
+    if object in kinds:
+        return None
+    numbers = bool(kinds & {int, float})
+    expected = "a number" if numbers and bool not in kinds else ("true or false" if kinds == {bool} else None)
+    if expected is None:
+        return None
+    if isinstance(value, bool):
+        return None if bool in kinds else f"expected {expected}, got a boolean"
+    if isinstance(value, str) and str not in kinds:
+        return f"expected {expected}, got text" + (" (write it without quotes)" if numbers else "")
+    if isinstance(value, int | float) and not numbers:
+        return f"expected {expected}, got a number"
+    return None
 
 
 def _admits_none(annotation: Any) -> bool:
