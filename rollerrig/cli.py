@@ -329,7 +329,7 @@ def _fmu(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from rollerrig.campaign_report import format_plan
-    from rollerrig.campaign_store import CampaignStore, run_states
+    from rollerrig.campaign_store import CampaignStore, check_campaign_folder, run_states
     from rollerrig.sweep import load_sweep
 
     if args.workers is not None and args.workers < 1:
@@ -352,6 +352,7 @@ def _sweep(args: argparse.Namespace) -> int:
         return _campaign_end(args, sweep, out, rows, 0, len(rows), False)
     from rollerrig.campaign import run_campaign, usable_cores
 
+    check_campaign_folder(out, sweep, args.overwrite)  # refused before the cluster is announced
     where = args.scheduler or f"a local cluster of {args.workers or usable_cores()} worker processes"
     print(f"rollerrig sweep: {sweep.config.name}, {len(sweep.runs)} runs on {where} -> {out}")
     result = run_campaign(

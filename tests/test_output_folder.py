@@ -119,3 +119,13 @@ def test_a_duration_is_a_whole_number_of_periods(duration: str) -> None:
     with pytest.raises(ConfigError, match="whole number of HIL periods"):
         load_scenario("scenario1_hunting_smoke", [f"duration={duration}", "metrics.window=[0, 0.0003]"])
     load_scenario("scenario1_hunting_smoke", ["duration=0.003", "metrics.window=[0, 0.003]"])  # three periods
+
+
+def test_a_sweep_into_a_run_folder_is_refused_before_a_cluster_is_announced(
+    finished_run: Path, capsys
+) -> None:
+    assert (
+        main(["sweep", "adhesion_speed_smoke", "--out", str(finished_run), "--workers", "1", "--quiet"]) == 2
+    )
+    captured = capsys.readouterr()
+    assert "something other than a campaign" in captured.err and "cluster" not in captured.out

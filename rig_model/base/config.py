@@ -16,7 +16,16 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Annotated, Any, TypeVar, Union
 
-from pydantic import BaseModel, ConfigDict, Field, Tag, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Tag,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 
 def _shipped_data_dir() -> Path:
@@ -64,12 +73,16 @@ class StrictModel(BaseModel):
             for k, v in data.items()
             if v == NONE_TEXT and k in fields and _admits_none(fields[k].annotation)
         ]
-        for k, v in data.items():
-            if k in fields and k not in nones:
-                wrong = _wrong_kind(fields[k].annotation, v)
-                if wrong:
-                    raise ValueError(f"{k} = {v!r}: {wrong}")
         return {**data, **dict.fromkeys(nones)} if nones else data
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _of_its_kind(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name or "")
+        wrong = None if field is None else _wrong_kind(field.annotation, value)
+        if wrong:
+            raise ValueError(f"{value!r}: {wrong}")
+        return value
 
 
 def _scalar_kinds(annotation: Any) -> set[type]:
