@@ -158,10 +158,10 @@ def test_fmu_export_refuses_a_scenario_whose_model_cannot_be_built(tmp_path: Pat
 @pytest.mark.parametrize(
     ("setting", "message"),
     [
-        ('hil.adhesion.mu_static="0.05"', r"\[hil\.adhesion\.mu_static\] .*'0\.05': expected a number, got"),
-        ("hil.initial_omega=true", r"\[hil\.initial_omega\] .*True: expected a number, got a boolean"),
-        ('output.plots="no"', r"\[output\.plots\] .*'no': expected true or false, got text"),
-        ("output.plots=1", r"\[output\.plots\] .*1: expected true or false, got a number"),
+        ('hil.adhesion.mu_static="0.05"', r"\[hil\.adhesion\.mu_static\] .*a number, got text.*'0\.05'"),
+        ("hil.initial_omega=true", r"\[hil\.initial_omega\] .*expected a number, got a boolean \(got True\)"),
+        ('output.plots="no"', r"\[output\.plots\] .*expected true or false, got text \(got 'no'\)"),
+        ("output.plots=1", r"\[output\.plots\] .*expected true or false, got a number \(got 1\)"),
     ],
 )
 def test_a_value_of_the_wrong_kind_is_refused_not_converted(setting: str, message: str) -> None:

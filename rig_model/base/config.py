@@ -81,7 +81,7 @@ class StrictModel(BaseModel):
         field = cls.model_fields.get(info.field_name or "")
         wrong = None if field is None else _wrong_kind(field.annotation, value)
         if wrong:
-            raise ValueError(f"{value!r}: {wrong}")
+            raise ValueError(wrong)  # the message adds "(got <value>)"
         return value
 
 
