@@ -145,24 +145,13 @@ def _detect_stage(stage, rotations, origins, sides, wheels, rollers, grids, piec
         span = detection._grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
         if stage == 1:
             continue
-        n = grid.shape[1]
         o = 1
         for _ in range(int(piece_data[0])):
             curved, keys, ys, gtab, start, o = detection._piece(piece_data, o)
             detection._piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, span)
             if stage == 3:  # the candidate loops of _piece_contacts alone
-                n_cand = 0
-                for bi in range(2):
-                    for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 1):
-                        if f[bi, k] * f[bi, k + 1] <= 0.0 and (inside[bi, k] or inside[bi, k + 1]):
-                            cand[n_cand] = bi * n + k
-                            n_cand += 1
-                    for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 2):
-                        fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
-                        near = fm * (fm - fa) < 0.0 and fm * (fc - fm) >= 0.0 and inside[bi, k + 1]
-                        if near and abs(fm) < detection.TANGENCY_RATIO * (abs(fm - fa) + abs(fc - fm)):
-                            n_cand += 1
-                total += n_cand
+                total += detection._sign_changes(f, inside, span, cand)
+                total += detection._near_tangencies(f, inside, span, cand)
             elif stage == 4:
                 total += detection._piece_contacts(
                     wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_pen, cand, found,

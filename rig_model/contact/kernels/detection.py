@@ -764,6 +764,40 @@ def f_exact(
 
 
 @njit(cache=True, error_model="numpy")
+def _sign_changes(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
+    """Brackets of sign changes of the grid values ``f`` (2, n) on the span of each branch
+    (NaN: none; across a piece end only the inside part counts) into ``cand`` as ``b n + k``
+    (the interval ``[k, k + 1]`` of branch ``b``); returns their number."""
+    n = f.shape[1]
+    n_cand = 0
+    for bi in range(2):
+        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 1):
+            if f[bi, k] * f[bi, k + 1] <= 0.0 and (inside[bi, k] or inside[bi, k + 1]):
+                cand[n_cand] = bi * n + k
+                n_cand += 1
+    return n_cand
+
+
+@njit(cache=True, error_model="numpy")
+def _near_tangencies(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
+    """Near-tangent triples ``k, k + 1, k + 2`` of the grid values ``f`` (2, n): a grid minimum of
+    ``|F|`` far below its variation there (``TANGENCY_RATIO``), so a pair of roots may sit between
+    two grid points (double root, contact appearing); into ``cand`` as ``b n + k``, returns their
+    number."""
+    n = f.shape[1]
+    n_cand = 0
+    for bi in range(2):
+        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 2):
+            fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
+            d0, d1 = fm - fa, fc - fm
+            near = fm * d0 < 0.0 and fm * d1 >= 0.0 and inside[bi, k + 1]
+            if near and abs(fm) < TANGENCY_RATIO * (abs(d0) + abs(d1)):
+                cand[n_cand] = bi * n + k
+                n_cand += 1
+    return n_cand
+
+
+@njit(cache=True, error_model="numpy")
 def _piece_contacts(
     wheel: Arr, roller: Arr, grid: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     f: Arr, inside: Arr, key: Arr, pose: Arr, max_penetration: float, cand: Arr, found: Arr, n_found: int,
@@ -777,14 +811,9 @@ def _piece_contacts(
     n = y.size
     prune_gap = max_penetration + PRUNE_STEPS * (y[1] - y[0])
     k_first, k_last = keys[0], keys[keys.size - 1]
-    # sign changes (NaN: none); across a piece end only the inside part counts. Candidates are
-    # collected by a tight loop first, then processed in order.
-    n_cand = 0
-    for bi in range(2):
-        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 1):
-            if f[bi, k] * f[bi, k + 1] <= 0.0 and (inside[bi, k] or inside[bi, k + 1]):
-                cand[n_cand] = bi * n + k
-                n_cand += 1
+    # sign changes, then near-tangent triples: candidates are collected by a tight loop first,
+    # then processed in order
+    n_cand = _sign_changes(f, inside, span, cand)
     for q in range(n_cand):
         bi, k = divmod(cand[q], n)
         sg = 1.0 if bi == 0 else -1.0
@@ -808,17 +837,7 @@ def _piece_contacts(
             wheel, roller, curved, keys, ys, start, lo, hi, flo, fhi, sg, pose, prune_gap,
             max_penetration, found, n_found,
         )  # fmt: skip
-    # near-tangent roots: a grid minimum of |F| far below its variation there, so a pair of roots
-    # may sit between two grid points (double root, contact appearing)
-    n_cand = 0
-    for bi in range(2):
-        for k in range(span[2 * bi], min(span[2 * bi + 1], n) - 2):
-            fa, fm, fc = f[bi, k], f[bi, k + 1], f[bi, k + 2]
-            d0, d1 = fm - fa, fc - fm
-            near = fm * d0 < 0.0 and fm * d1 >= 0.0 and inside[bi, k + 1]
-            if near and abs(fm) < TANGENCY_RATIO * (abs(d0) + abs(d1)):
-                cand[n_cand] = bi * n + k
-                n_cand += 1
+    n_cand = _near_tangencies(f, inside, span, cand)
     for q in range(n_cand):
         bi, k = divmod(cand[q], n)
         sg = 1.0 if bi == 0 else -1.0
