@@ -324,7 +324,9 @@ def check_output_folder(out_dir: Path, scenario: Scenario, overwrite: bool = Fal
       ``vehicle.toml``) is refused unless ``overwrite``, naming the two ways on (another ``--out``,
       or ``--overwrite``), so that nothing is replaced without a word;
     * a file the run would write that is one of the scenario's own inputs (its scenario, vehicle,
-      rig or profile file) is refused even with ``overwrite``, and so is a campaign's folder.
+      rig or profile file) is refused even with ``overwrite``, unless the folder holds a run (its
+      ``metrics.json``): a run's ``config.toml`` run again in place rewrites the files that run
+      wrote; a campaign's folder is refused too.
 
     Why refuse rather than pick a fresh folder: ``rollerrig check results/NAME`` and the
     documented commands name the folder, and a silently suffixed output would leave them
@@ -350,7 +352,7 @@ def check_output_folder(out_dir: Path, scenario: Scenario, overwrite: bool = Fal
             "--overwrite to replace it"
         )
     inputs = [p for p in held if p.resolve() in _scenario_inputs(scenario)]
-    if inputs:
+    if inputs and not (out_dir / "metrics.json").is_file():  # a run's own config files may be rewritten
         raise ConfigError(
             f"{out_dir}: the run would overwrite {', '.join(p.name for p in inputs)}, which this scenario "
             "reads; choose another folder with --out DIR"

@@ -92,6 +92,14 @@ def test_a_scenarios_own_files_are_never_written_over(tmp_path: Path, capsys) ->
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
+def test_a_runs_config_run_again_in_place_with_overwrite(finished_run: Path, tmp_path: Path) -> None:
+    """The files it reads are those the run wrote: rewriting them loses nothing."""
+    out, _ = _copy(finished_run, tmp_path)
+    assert _run(out / "config.toml", out) == 2  # without --overwrite: refused, as any run
+    assert _run(out / "config.toml", out, overwrite=True) == 0
+    assert (out / "metrics.json").is_file()
+
+
 @pytest.mark.parametrize("below", ["", "sub"])
 def test_an_output_path_on_a_file_is_one_message(tmp_path: Path, below: str, capsys) -> None:
     a_file = tmp_path / "afile"
