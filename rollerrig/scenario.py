@@ -433,6 +433,18 @@ def config_file_kind(data: dict[str, Any]) -> str | None:
     return None
 
 
+def read_file_of_kind(file: Path, expected: str, given: str | Path) -> dict[str, Any]:
+    """The parsed TOML of ``file``; a :class:`ConfigError` when it is a rollerrig file of another
+    kind than ``expected`` (:func:`config_file_kind`), saying what to do with it (``given``: the
+    name the user gave)."""
+    data = read_toml(file)
+    kind = config_file_kind(data)
+    if kind not in (expected, None):
+        hint = FILE_KIND_HINTS[kind].replace("FILE", str(given))
+        raise ConfigError(f"{file}: a {kind} file, not a {expected}: {hint}")
+    return data
+
+
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Read, override and validate a scenario and load its vehicle and rig files.
 
@@ -445,12 +457,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     key and the rule; nothing is built or run.
     """
     file = resolve_scenario_path(path)
-    raw = read_toml(file)
-    kind = config_file_kind(raw)
-    if kind not in ("scenario", None):
-        raise ConfigError(
-            f"{file}: a {kind} file, not a scenario: {FILE_KIND_HINTS[kind].replace('FILE', str(path))}"
-        )
+    raw = read_file_of_kind(file, "scenario", path)
     overrides = overrides or []
     data = apply_overrides(raw, overrides)
     source = str(file) + (f" (with --set {' '.join(overrides)})" if overrides else "")

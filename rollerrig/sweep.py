@@ -72,14 +72,13 @@ from scipy.stats import qmc
 
 from rollerrig.provenance import decisive_config
 from rollerrig.results import toml_value
-from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, StrictModel, read_toml, validate_dict
+from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, StrictModel, validate_dict
 from rollerrig.rig_model.base.vehicle import N_WHEELSETS
 from rollerrig.scenario import (
-    FILE_KIND_HINTS,
     Scenario,
-    config_file_kind,
     load_scenario,
     parse_override,
+    read_file_of_kind,
     resolve_scenario_path,
 )
 from rollerrig.sensitivity import MorrisConfig, SobolConfig, design
@@ -576,12 +575,7 @@ def load_sweep(path: str | Path) -> Sweep:
     (and, for a bad scenario value, the scenario's key and rule).
     """
     file = resolve_sweep_path(path)
-    data = read_toml(file)
-    kind = config_file_kind(data)
-    if kind not in ("sweep", None):
-        raise ConfigError(
-            f"{file}: a {kind} file, not a sweep: {FILE_KIND_HINTS[kind].replace('FILE', str(path))}"
-        )
+    data = read_file_of_kind(file, "sweep", path)
     config = validate_dict(data, SweepConfig, str(file))
     base = _base_scenario_path(config.scenario, file)
     planner = _Planner(config, file, base)
