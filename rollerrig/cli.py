@@ -211,6 +211,13 @@ def _check(args: argparse.Namespace) -> int:
         print("rollerrig check: the scenario has no [acceptance] criteria")
         return EXIT_OK
     print(format_acceptance(rows))
+    missing = [r["criterion"] for r in rows if r["value"] is None]
+    if missing:
+        whose = " (the criteria of --scenario, not of the run)" if args.scenario else ""
+        print(
+            f"rollerrig check: {len(missing)} criteria (n/a) ask for what the run did not compute: "
+            f"{'; '.join(missing)}{whose}"
+        )
     status = metrics.get("status", "complete")
     if status != "complete":
         print(f"run status: {status}")

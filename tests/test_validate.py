@@ -173,3 +173,28 @@ def test_a_value_of_the_wrong_kind_is_refused_not_converted(setting: str, messag
 def test_a_whole_number_is_a_number() -> None:
     scenario = load_scenario(SMOKE, ["duration=2", "hil.initial_omega=150", "output.plots=false"])
     assert scenario.config.hil.initial_omega == 150.0 and scenario.config.output.plots is False
+
+
+def test_check_says_which_criteria_ask_for_what_the_run_did_not_compute(tmp_path: Path, capsys) -> None:
+    """Before: only rows of ``n/a FAIL`` (here the braking criteria of another scenario)."""
+    out = tmp_path / "run"
+    sets = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
+    assert (
+        main(
+            [
+                "run",
+                SMOKE,
+                "--out",
+                str(out),
+                "--quiet",
+                "--no-plots",
+                *(a for s in sets for a in ("--set", s)),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["check", str(out), "--scenario", "braking_low_adhesion_smoke"]) == 1
+    printed = capsys.readouterr().out
+    assert "criteria (n/a) ask for what the run did not compute: braking.wheel_lock_time" in printed
+    assert "the criteria of --scenario, not of the run" in printed
