@@ -63,6 +63,7 @@ import numpy as np
 from rollerrig.cpu_affinity import check_realtime_cpu, pin_process
 from rollerrig.dashboard.history import Channel, SignalHistory
 from rollerrig.dashboard.scene import ContactForce, Pose
+from rollerrig.pacing import run_to_end
 
 Pacing = Literal["realtime", "fast"]
 State = Literal["paused", "running", "finished", "error"]
@@ -330,8 +331,7 @@ class SessionLoop:
     def _publish(self) -> None:
         """The snapshot of now, at once."""
         self._sim.finish_deferred()  # an earlier snapshot still in the slack goes first
-        for _ in self._publish_slices(collect=False):
-            pass
+        run_to_end(self._publish_slices(collect=False))
 
     def _publish_slices(self, collect: bool) -> Iterator[None]:
         """The snapshot as slices of work (``rollerrig.pacing.Pacer.defer``): the poses (the

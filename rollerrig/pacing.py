@@ -56,6 +56,12 @@ SLICE_QUANTILE = 0.75
 preempted would hold every later one back to ``DEFER_MAX_AGE``)."""
 
 
+def run_to_end(work: Iterator[None]) -> None:
+    """Run every remaining slice of ``work`` now (no slack waited for)."""
+    for _ in work:
+        pass
+
+
 class Pacer:
     """The deadline clock of one simulation at HIL period ``dt`` [s] (module docstring)."""
 
@@ -97,9 +103,7 @@ class Pacer:
     def finish_deferred(self) -> None:
         """Run every deferred work to its end now (the run stops: nothing waits for slack)."""
         while self._deferred:
-            work, _ = self._deferred.popleft()
-            for _ in work:
-                pass
+            run_to_end(self._deferred.popleft()[0])
 
     def _run_slices(self, deadline: float) -> float:
         """Slices of the deferred work while they fit before ``deadline``, else one, forced, when

@@ -89,7 +89,7 @@ from rollerrig.fmu_block import fmu_blocks
 from rollerrig.hardware import build_hardware
 from rollerrig.hil_blocks.diagram import HilDiagram, TorqueDemandBlock
 from rollerrig.native_threads import pin_native_threads
-from rollerrig.pacing import Pacer
+from rollerrig.pacing import Pacer, run_to_end
 from rollerrig.recorder import RECORD_UNITS, Recorder
 from rollerrig.rig_model.base.config import ConfigError
 from rollerrig.scenario import Scenario
@@ -284,8 +284,7 @@ class HilSimulation:
         if self.pacer is not None:
             self.pacer.defer(work)
         else:
-            for _ in work:
-                pass
+            run_to_end(work)
 
     def finish_deferred(self) -> None:
         """Run the deferred work left to its end now (the run stopped)."""
