@@ -351,7 +351,8 @@ def check_output_folder(out_dir: Path, scenario: Scenario, overwrite: bool = Fal
             f"{out_dir}: already holds {what} ({names}); choose another folder with --out DIR, or add "
             "--overwrite to replace it"
         )
-    inputs = [p for p in held if p.resolve() in _scenario_inputs(scenario)]
+    reads = _scenario_inputs(scenario)
+    inputs = [p for p in held if p.resolve() in reads]
     if inputs and not (out_dir / "metrics.json").is_file():  # a run's own config files may be rewritten
         raise ConfigError(
             f"{out_dir}: the run would overwrite {', '.join(p.name for p in inputs)}, which this scenario "
