@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rollerrig import __version__
-from rollerrig.rig_model.base.config import DATA_DIR, ConfigError, load_toml, read_toml
+from rollerrig.rig_model.base.config import ConfigError, load_toml, read_toml
 from rollerrig.rig_model.base.rig import load_rig
 from rollerrig.rig_model.base.vehicle import load_vehicle
 
@@ -231,7 +231,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from rollerrig.rig_model.profiles import build_profile
-    from rollerrig.scenario import config_file_kind, load_scenario, resolve_scenario_path
+    from rollerrig.scenario import ScenarioConfig, config_file_kind, load_scenario, resolve_scenario_path
     from rollerrig.sweep import load_sweep, resolve_sweep_path
 
     try:
@@ -267,7 +267,7 @@ def _validate(args: argparse.Namespace) -> int:
         print(f"{path}: valid rig file (roller profile read)")
     elif kind == "vehicle":
         vehicle = load_vehicle(path.resolve())
-        phi = load_rig(DATA_DIR / "rigs" / "mdm_1to5.toml").scaling.phi_L  # the shipped rig's scale
+        phi = load_rig(ScenarioConfig.model_fields["rig"].default).scaling.phi_L  # a scenario's default rig
         radius = vehicle.wheelset.nominal_wheel_radius / phi
         build_profile(vehicle.wheel_profile, radius, phi, body="wheel")
         print(f"{path}: valid vehicle file (wheel profile read)")
