@@ -9,6 +9,7 @@ pydantic dump naming an internal class; a patch beyond the line's end was accept
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,24 @@ from rollerrig.rig_model.base.config import DATA_DIR, ConfigError
 from rollerrig.scenario import load_scenario
 
 SMOKE = "scenario1_hunting_smoke"
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> Path:
+    """A finished 0.2 s run of the smoke scenario on the 2D backend (read only: copy to change)."""
+    out = tmp_path_factory.mktemp("validate") / "run"
+    sets = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
+    args = [
+        "run",
+        SMOKE,
+        "--out",
+        str(out),
+        "--quiet",
+        "--no-plots",
+        *(a for v in sets for a in ("--set", v)),
+    ]
+    assert main(args) == 0
+    return out
 
 
 def _rig_with_profile(tmp_path: Path, profile_text: str) -> Path:
@@ -120,23 +139,9 @@ def test_a_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
     assert load_scenario(tmp_path / "bom.toml").config.name == SMOKE
 
 
-def test_check_shows_why_a_run_has_no_metrics(tmp_path: Path, capsys) -> None:
+def test_check_shows_why_a_run_has_no_metrics(short_run: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "run"
-    sets = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
-    assert (
-        main(
-            [
-                "run",
-                SMOKE,
-                "--out",
-                str(out),
-                "--quiet",
-                "--no-plots",
-                *(a for s in sets for a in ("--set", s)),
-            ]
-        )
-        == 0
-    )
+    shutil.copytree(short_run, out)
     metrics = json.loads((out / "metrics.json").read_text())
     metrics["note"] = "braking metrics: the run has no brake command"
     (out / "metrics.json").write_text(json.dumps(metrics))
@@ -175,26 +180,9 @@ def test_a_whole_number_is_a_number() -> None:
     assert scenario.config.hil.initial_omega == 150.0 and scenario.config.output.plots is False
 
 
-def test_check_says_which_criteria_ask_for_what_the_run_did_not_compute(tmp_path: Path, capsys) -> None:
+def test_check_says_which_criteria_ask_for_what_the_run_did_not_compute(short_run: Path, capsys) -> None:
     """Before: only rows of ``n/a FAIL`` (here the braking criteria of another scenario)."""
-    out = tmp_path / "run"
-    sets = ["backend=2d", "duration=0.2", "metrics.window=[0.1, 0.2]"]
-    assert (
-        main(
-            [
-                "run",
-                SMOKE,
-                "--out",
-                str(out),
-                "--quiet",
-                "--no-plots",
-                *(a for s in sets for a in ("--set", s)),
-            ]
-        )
-        == 0
-    )
-    capsys.readouterr()
-    assert main(["check", str(out), "--scenario", "braking_low_adhesion_smoke"]) == 1
+    assert main(["check", str(short_run), "--scenario", "braking_low_adhesion_smoke"]) == 1
     printed = capsys.readouterr().out
     assert "criteria (n/a) ask for what the run did not compute: braking.wheel_lock_time" in printed
     assert "the criteria of --scenario, not of the run" in printed
