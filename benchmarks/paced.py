@@ -16,9 +16,11 @@ counted):
   simulated time; with ``--realtime-cpu N`` the simulation process runs on CPU ``N`` alone and
   the dashboard and the page on the others (:mod:`rollerrig.cpu_affinity`).
 
-Prints per scenario the ticks, the late ticks (overruns) and their share, the worst lateness and
-the idle share (the head-room: the fraction of the paced wall time spent sleeping). Goals (issue
-21): at most 0.1 % late headless, at most 1 % with the dashboard and the page.
+Prints per scenario the ticks, the late ticks (overruns) and their share, the model's own ones
+(those that the simulation thread's time off the CPU does not explain, ``rollerrig.pacing``) and
+their share, the worst lateness and the idle share (the head-room: the fraction of the paced wall
+time spent sleeping). Goals (issue 21): at most 0.1 % late headless, at most 1 % with the
+dashboard and the page.
 """
 
 from __future__ import annotations
@@ -101,7 +103,9 @@ def with_dashboard(name: str, sim_time: float | None, browser: bool, realtime_cp
 def line(label: str, report: dict) -> str:
     return (
         f"  {label:42s} {report['ticks']:6d} ticks, {report['overruns']:5d} late "
-        f"({100 * report['overrun_share']:5.2f} %), worst {report['worst_lateness_ms']:6.1f} ms, "
+        f"({100 * report['overrun_share']:5.2f} %; the model's own: "
+        f"{report['overruns'] - report['overruns_off_cpu']:4d}, {100 * report['own_overrun_share']:5.2f} %), "
+        f"worst {report['worst_lateness_ms']:6.1f} ms, "
         f"idle {100 * report['idle_share']:4.1f} %"
     )
 

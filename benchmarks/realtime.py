@@ -10,7 +10,10 @@ runs the scenario as shipped (``--sim-time``: only its first S seconds) and prin
 * RTF = wall time / simulated time (and the process CPU time per simulated time, which other
   processes on the machine disturb less);
 * the wall time of each HIL period (from one tick's start to the next; 1 ms simulated): mean, p99,
-  max, the share of periods over 1 ms, and the tick at which the max happened;
+  max, the share of periods over 1 ms, and the tick at which the max happened; and the thread's
+  CPU time in each period (``time.thread_time``): a period whose wall time is over 1 or 2 ms
+  but whose CPU time is not lost the rest off the CPU, to the operating system (another task
+  had the CPU: ``benchmarks/machine_stalls.py``);
 * the split of the wall time: contact model (the compiled evaluations of the four wheel-roller
   pairs, ``RigModel.contact_share``), HIL blocks (``HilDiagram.tick`` without the contact
   evaluation its sensor read triggers), Exudyn and glue (the rest: the solver, the load and hook
@@ -65,12 +68,14 @@ def run(
     model = sim.model
     diagram_tick = sim.diagram_tick
     stamps: list[float] = []
+    cpu_stamps: list[float] = []  # the thread's CPU time at each tick's start
     hil = {"wall": 0.0, "contact": 0.0}
     gc_runs: list[float] = []
 
     def timed_tick(t: float) -> list[float]:
         start = time.perf_counter()
         stamps.append(start)
+        cpu_stamps.append(time.thread_time())
         contact_before = model.contact.seconds
         row = diagram_tick(t)
         hil["wall"] += time.perf_counter() - start
@@ -92,6 +97,7 @@ def run(
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
     periods = np.diff(np.array(stamps)) * 1e3  # ms per 1 ms HIL period
+    on_cpu = np.minimum(np.diff(np.array(cpu_stamps)) * 1e3, periods)  # of it, the thread on its CPU
     worst = int(np.argmax(periods))
     gc_in_worst = sum(stamps[worst] <= g < stamps[worst + 1] for g in gc_runs)
     contact = model.contact.seconds
@@ -107,6 +113,11 @@ def run(
         "gc_in_worst": gc_in_worst,
         "gc_runs": len(gc_runs),
         "over": float(np.mean(periods > 1.0)),
+        "over_on_cpu": float(np.mean(on_cpu > 1.0)),
+        "over_2ms": int(np.sum(periods > 2.0)),
+        "over_2ms_on_cpu": int(np.sum(on_cpu > 2.0)),
+        "max_on_cpu": float(on_cpu.max()),
+        "worst_off_cpu": float(periods[worst] - on_cpu[worst]),
         "contact": contact / wall,
         "blocks": blocks / wall,
         "rest": (wall - contact - blocks) / wall,
@@ -157,8 +168,13 @@ def main() -> None:
             flush=True,
         )
         print(
-            f"{'':36s} worst period at tick {r['worst_tick']}{cause}; {r['gc_runs']} gc runs in the run; "
-            f"tick {r['tick_path']}"
+            f"{'':36s} worst period at tick {r['worst_tick']}{cause}, {r['worst_off_cpu']:.2f} ms of it off "
+            f"the CPU; {r['gc_runs']} gc runs in the run; tick {r['tick_path']}"
+        )
+        print(
+            f"{'':36s} the thread's CPU time per period: max {r['max_on_cpu']:.2f} ms, "
+            f"{100 * r['over_on_cpu']:.2f} % over 1 ms; periods over 2 ms: {r['over_2ms']}, "
+            f"{r['over_2ms_on_cpu']} of them with over 2 ms on the CPU"
         )
         served, scanned = r["table_detections"]
         if served + scanned:

@@ -32,7 +32,8 @@ class StatusView:
         report = snap.pacing_report
         if report and report.get("ticks"):
             text += (
-                f", {report['overruns']} overrun(s) in {report['ticks']} ticks, worst lateness "
+                f", {report['overruns']} overrun(s) in {report['ticks']} ticks "
+                f"({report['overruns_off_cpu']} off the CPU), worst lateness "
                 f"{report['worst_lateness_ms']:.1f} ms"
             )
         if text != self.status.content:

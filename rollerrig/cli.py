@@ -176,8 +176,9 @@ def _run(args: argparse.Namespace) -> int:
     if "pacing" in metrics:
         p = metrics["pacing"]
         print(
-            f"rollerrig: real-time pacing: {p['overruns']} overruns in {p['ticks']} ticks, worst "
-            f"lateness {p['worst_lateness_ms']:.2f} ms, idle {100 * p['idle_share']:.0f} % of the time"
+            f"rollerrig: real-time pacing: {p['overruns']} overruns in {p['ticks']} ticks "
+            f"({p['overruns_off_cpu']} with the thread off the CPU), worst lateness "
+            f"{p['worst_lateness_ms']:.2f} ms, idle {100 * p['idle_share']:.0f} % of the time"
         )
     print(f"rollerrig: results in {out}")
     return EXIT_OK

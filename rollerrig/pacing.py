@@ -14,6 +14,20 @@ model runs on without sleeping until it has caught up, so the lateness of the ti
 slow period shows how long the catch-up took. :meth:`Pacer.report` gives the count, the share
 and the worst lateness.
 
+**Late because the model was slow, or because it was off the CPU.** Each wait also reads the
+thread's CPU time (``time.thread_time``), so the pacer knows how much the thread computed between
+two ticks. It replays the ticks as if the thread had had its CPU all the time: a tick would have
+started at its deadline or when the one before it, started at its own replayed time, had done
+its computing, whichever is later. A late tick that in this replay is within ``LATE_TOLERANCE``
+was made late by the time the thread spent off the CPU although it had work (another task had
+its CPU: the kernel's threads, another process on a shared CPU; or it was blocked): it is an
+**off-CPU overrun** (``overruns_off_cpu``); the others are the model's own
+(``own_overrun_share``). A pause of the whole virtual machine may count as the guest's CPU
+time: such a stall counts as the model's, so the split never understates the model's share.
+On this 2-core virtual machine a bare spin loop, with nothing else running, loses its CPU for
+1.5-4.6 ms a few times in 15 s (to the kernel's workers, ``benchmarks/machine_stalls.py``), and
+each such stall makes the next few ticks late while the model catches up.
+
 A pause of the caller (no tick for more than ``PAUSE_GAP`` seconds of wall time, e.g. the
 dashboard's pause button between two ``advance`` calls) is not an overrun: the anchor moves to
 the next tick (:meth:`Pacer.resume_after_pause`).
@@ -81,6 +95,9 @@ class Pacer:
         self._slice_walls: deque[float] = deque(maxlen=SLICE_MEMORY)
         self.slices = 0
         self.forced_slices = 0
+        self.overruns_off_cpu = 0
+        # (wall, thread CPU time) at the start of the last tick as replayed with the CPU kept
+        self._replayed_start: tuple[float, float] | None = None
 
     @property
     def slice_budget(self) -> float:
@@ -135,6 +152,7 @@ class Pacer:
         gap = time.perf_counter() - self._last_wall
         if gap > PAUSE_GAP:
             self._anchor = None
+            self._replayed_start = None
             self.paused += gap
 
     def wait(self, t_sample: float) -> float:
@@ -156,19 +174,31 @@ class Pacer:
             while time.perf_counter() < deadline:
                 pass
             self.slept -= lateness
-        elif lateness > LATE_TOLERANCE * self.dt:
+        tolerance = LATE_TOLERANCE * self.dt
+        if lateness > tolerance:
             self.overruns += 1
+            cpu = time.thread_time()
+            if self._replayed_start is None:
+                self._replayed_start = (now, cpu)
+            replayed_wall, replayed_cpu = self._replayed_start
+            replayed_arrival = replayed_wall + cpu - replayed_cpu  # had the thread kept its CPU
+            self.overruns_off_cpu += replayed_arrival - deadline <= tolerance
+            self._replayed_start = (max(deadline, replayed_arrival), cpu)
         self.worst_lateness = max(self.worst_lateness, lateness)
         self.ticks += 1
         self._last_wall = time.perf_counter()
+        if lateness <= tolerance:  # on time: the replay starts again from this tick's start
+            self._replayed_start = (max(deadline, now), time.thread_time())
         return lateness
 
     def report(self) -> dict[str, Any]:
-        """``{"pacing": "realtime", "ticks", "overruns", "overrun_share", "worst_lateness_ms",
-        "idle_share", "deferred_slices", "forced_slices"}``: the idle share is the fraction of
-        the paced wall time spent sleeping (the head-room: 0.5 means the model needed half of
-        real time; deferred work is not counted as idle); the slices of deferred work run, and
-        those run without slack."""
+        """``{"pacing": "realtime", "ticks", "overruns", "overrun_share", "overruns_off_cpu",
+        "own_overrun_share", "worst_lateness_ms", "idle_share", "deferred_slices",
+        "forced_slices"}``: the overruns that the thread's time off the CPU explains, and the
+        share of the others (module docstring); the idle share is the fraction of the paced wall
+        time spent sleeping (the head-room: 0.5 means the model needed half of real time;
+        deferred work is not counted as idle); the slices of deferred work run, and those run
+        without slack."""
         paced = 0.0
         if self._started is not None and self._last_wall is not None:
             paced = self._last_wall - self._started - self.paused
@@ -177,6 +207,8 @@ class Pacer:
             "ticks": self.ticks,
             "overruns": self.overruns,
             "overrun_share": self.overruns / self.ticks if self.ticks else 0.0,
+            "overruns_off_cpu": self.overruns_off_cpu,
+            "own_overrun_share": (self.overruns - self.overruns_off_cpu) / self.ticks if self.ticks else 0.0,
             "worst_lateness_ms": 1e3 * self.worst_lateness,
             "idle_share": self.slept / paced if paced > 0.0 else 0.0,
             "deferred_slices": self.slices,

@@ -1,6 +1,7 @@
 """The real-time pacer (``rollerrig.pacing.Pacer``) against the wall clock: a tick is never let go
 before its deadline (the last ``SPIN`` seconds of a wait are spun, not slept), a late tick is
-counted as an overrun, the report adds up, and deferred work runs in the slack only (or, when
+counted as an overrun (the model's own or, when the thread's time off the CPU explains it,
+off-CPU), the report adds up, and deferred work runs in the slack only (or, when
 there is none, after ``DEFER_MAX_AGE``)."""
 
 from __future__ import annotations
@@ -36,6 +37,52 @@ def test_a_late_tick_is_an_overrun() -> None:
     lateness = pacer.wait(dt)  # due 1 ms after the anchor, arrives about 5 ms after it
     assert lateness > LATE_TOLERANCE * dt
     assert pacer.overruns == 1 and pacer.report()["overrun_share"] == 0.5
+    assert pacer.overruns_off_cpu == 1  # asleep: off the CPU, not computing
+
+
+def _compute(cpu_seconds: float) -> None:
+    """Work of ``cpu_seconds`` of this thread's CPU time (however long the machine holds it off)."""
+    end = time.thread_time() + cpu_seconds
+    while time.thread_time() < end:
+        pass
+
+
+def test_a_model_slower_than_its_period_is_late_on_its_own_account() -> None:
+    """Ticks that compute 1.5 ms each on a 1 ms period: every late one is the model's (its CPU
+    time alone makes it late), none is put down to the thread being off the CPU."""
+    dt = 1e-3
+    pacer = Pacer(dt)
+    for k in range(8):
+        pacer.wait(k * dt)
+        _compute(1.5e-3)
+    report = pacer.report()
+    assert report["overruns"] == 7  # all but the anchor
+    assert report["overruns_off_cpu"] == 0 and report["own_overrun_share"] == 7 / 8
+
+
+def test_a_thread_off_the_cpu_makes_off_cpu_overruns_through_its_catch_up() -> None:
+    """A tick that loses 4 ms off the CPU (a sleep stands for the kernel taking the CPU), then
+    ticks of 0.2 ms of work: the late tick and the catch-up after it are off-CPU overruns, and
+    the model's own share is zero; the same stall followed by 1.5 ms ticks is the model's."""
+    dt = 1e-3
+    pacer = Pacer(dt)
+    pacer.wait(0.0)
+    time.sleep(4e-3)
+    for k in range(1, 12):
+        pacer.wait(k * dt)
+        _compute(2e-4)
+    report = pacer.report()
+    assert report["overruns"] >= 3  # the deadlines of 1, 2, 3 ms passed in the stall
+    assert report["overruns_off_cpu"] == report["overruns"] and report["own_overrun_share"] == 0.0
+
+    slow = Pacer(dt)
+    slow.wait(0.0)
+    time.sleep(4e-3)
+    for k in range(1, 8):
+        slow.wait(k * dt)
+        _compute(1.5e-3)
+    # the first late tick is the stall's; from then on the model falls further behind on its own
+    assert slow.overruns == 7 and slow.overruns_off_cpu == 1
 
 
 def _slices(count: int, seconds: float, log: list[float]) -> Iterator[None]:
