@@ -2,7 +2,7 @@
 headless and with the dashboard and one headless Chromium page on the same machine.
 
     .venv/bin/python benchmarks/paced.py [--scenarios NAME ...] [--sim-time S] [--no-browser]
-        [--headless-only] [--realtime-cpu N]
+        [--headless-only] [--realtime-cpu N] [--realtime-priority P]
 
 Each scenario (default: every 3D smoke scenario but the braking ones) runs with ``pacing =
 "realtime"`` (:mod:`rollerrig.pacing`: every 1 ms tick held to its wall-clock deadline, overruns
@@ -15,6 +15,10 @@ counted):
   ``benchmarks/dashboard_cost.py``, started ``SETTLE_S`` after the page has loaded), the same
   simulated time; with ``--realtime-cpu N`` the simulation process runs on CPU ``N`` alone and
   the dashboard and the page on the others (:mod:`rollerrig.cpu_affinity`).
+
+With ``--realtime-priority P`` the simulation's thread runs under SCHED_FIFO at priority ``P``
+(headless with or without ``--realtime-cpu``; the dashboard's needs it;
+:mod:`rollerrig.cpu_affinity`).
 
 Prints per scenario the ticks, the late ticks (overruns) and their share, the model's own ones
 (those that the simulation thread's time off the CPU does not explain, ``rollerrig.pacing``) and
@@ -31,7 +35,7 @@ import time
 from dashboard_cost import Clients, load_average
 from quick import add_quick_flag, apply_quick
 
-from rollerrig.cpu_affinity import allowed_cpus, pin_process
+from rollerrig.cpu_affinity import allowed_cpus, pin_process, realtime
 from rollerrig.dashboard.app import serve
 from rollerrig.scenario import SCENARIO_DIR, load_scenario
 from rollerrig.simulation import HilSimulation
@@ -52,27 +56,27 @@ def smoke_3d_scenarios() -> list[str]:
     return names
 
 
-def headless(name: str, sim_time: float | None, realtime_cpu: int | None) -> dict:
-    """The pacing report of a headless paced run (``realtime_cpu``: on that CPU alone)."""
+def headless(name: str, sim_time: float | None, realtime_cpu: int | None, priority: int | None) -> dict:
+    """The pacing report of a headless paced run (``realtime_cpu``: on that CPU alone;
+    ``priority``: its thread under SCHED_FIFO, :func:`rollerrig.cpu_affinity.realtime`)."""
     scenario = load_scenario(name, PACED)
     sim = HilSimulation(scenario)
-    affinity = allowed_cpus()
-    if realtime_cpu is not None:
-        pin_process(0, {realtime_cpu})
-    try:
+    with realtime(realtime_cpu, priority, paced=True):
         sim.advance(scenario.config.duration if sim_time is None else sim_time)
-    finally:
-        pin_process(0, affinity)
     return sim.pacing_report()
 
 
-def with_dashboard(name: str, sim_time: float | None, browser: bool, realtime_cpu: int | None) -> dict:
+def with_dashboard(
+    name: str, sim_time: float | None, browser: bool, realtime_cpu: int | None, priority: int | None
+) -> dict:
     """The pacing report of a paced run in the dashboard, with one Chromium page (``browser``) or
     none; ``realtime_cpu``: the simulation on that CPU alone (this process and so the browser it
-    starts on the others)."""
+    starts on the others); ``priority``: the simulation's thread under SCHED_FIFO."""
     duration = load_scenario(name).config.duration if sim_time is None else sim_time
     affinity = allowed_cpus()
-    server, dash = serve(name, port=0, block=False, overrides=PACED, realtime_cpu=realtime_cpu)
+    server, dash = serve(
+        name, port=0, block=False, overrides=PACED, realtime_cpu=realtime_cpu, realtime_priority=priority
+    )
     clients = None
     try:
         clients = Clients(server.get_port(), 1 if browser else 0, "chromium")
@@ -122,6 +126,10 @@ def main() -> None:
         "--realtime-cpu", type=int, default=None, metavar="N",
         help="the dashboard's simulation on CPU N alone, the dashboard and the page on the others",
     )  # fmt: skip
+    parser.add_argument(
+        "--realtime-priority", type=int, default=None, metavar="P",
+        help="the simulation's thread under SCHED_FIFO at priority P (the dashboard's: with --realtime-cpu)",
+    )  # fmt: skip
     add_quick_flag(parser)
     args = apply_quick(
         parser.parse_args(),
@@ -134,9 +142,13 @@ def main() -> None:
     for name in args.scenarios or smoke_3d_scenarios():
         print(name, flush=True)
         cpu = "" if args.realtime_cpu is None else f", CPU {args.realtime_cpu} alone"
-        print(line(f"headless{cpu}", headless(name, args.sim_time, args.realtime_cpu)), flush=True)
+        cpu += "" if args.realtime_priority is None else f", FIFO {args.realtime_priority}"
+        report = headless(name, args.sim_time, args.realtime_cpu, args.realtime_priority)
+        print(line(f"headless{cpu}", report), flush=True)
         if not args.headless_only:
-            report = with_dashboard(name, args.sim_time, not args.no_browser, args.realtime_cpu)
+            report = with_dashboard(
+                name, args.sim_time, not args.no_browser, args.realtime_cpu, args.realtime_priority
+            )
             print(line(f"dashboard, {page}{cpu}", report), flush=True)
 
 

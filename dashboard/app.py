@@ -29,7 +29,7 @@ from pathlib import Path
 
 import viser
 
-from rollerrig.cpu_affinity import check_realtime_cpu
+from rollerrig.cpu_affinity import check_realtime_cpu, check_realtime_priority
 from rollerrig.dashboard.braking_view import CHANNELS as BRAKING_CHANNELS
 from rollerrig.dashboard.canceller_view import CHANNELS as CANCELLER_CHANNELS
 from rollerrig.dashboard.compare import CHANNELS as COMPARE_CHANNELS
@@ -86,7 +86,8 @@ class Dashboard:
     strings of :func:`rollerrig.scenario.load_scenario`, kept for every reset and scenario
     change), starts the session (paused; ``isolation``: the simulation in a process of its own,
     the default, or in a thread, see :mod:`rollerrig.dashboard.session`; ``realtime_cpu``: the
-    CPU that process keeps to itself, :mod:`rollerrig.cpu_affinity`) and the UI thread. ``close()``
+    CPU that process keeps to itself, ``realtime_priority``: its thread's ``SCHED_FIFO`` priority
+    while paced in real time, :mod:`rollerrig.cpu_affinity`) and the UI thread. ``close()``
     stops both (not the server).
     """
 
@@ -99,6 +100,7 @@ class Dashboard:
         pacing: str = "realtime",
         isolation: Isolation = "process",
         realtime_cpu: int | None = None,
+        realtime_priority: int | None = None,
     ) -> None:
         self.server = server
         self.state = ScenarioState(scenario_path, overrides, HISTORY_S)
@@ -114,6 +116,7 @@ class Dashboard:
             history_seconds=HISTORY_S,
             isolation=isolation,
             realtime_cpu=realtime_cpu,
+            realtime_priority=realtime_priority,
         )
         self.frames = 0
         self._scene_version = -1
@@ -233,16 +236,20 @@ def serve(
     overrides: Sequence[str] = (),
     isolation: Isolation = "process",
     realtime_cpu: int | None = None,
+    realtime_priority: int | None = None,
 ) -> tuple[viser.ViserServer, Dashboard]:
     """Start the server and the dashboard; with ``block`` wait until Ctrl-C, then shut down.
     ``port=0`` picks a free port (``server.get_port()`` tells which); ``isolation``: where the
     simulation runs (:class:`Dashboard`); ``realtime_cpu``: the CPU the simulation keeps to
-    itself (:mod:`rollerrig.cpu_affinity`; this process then runs on the others)."""
+    itself (:mod:`rollerrig.cpu_affinity`; this process then runs on the others);
+    ``realtime_priority``: the simulation thread's ``SCHED_FIFO`` priority while paced in real
+    time."""
     server = viser.ViserServer(host=host, port=port, label="rollerrig", verbose=False)
     try:
         dashboard = Dashboard(
-            server, scenario_path, overrides, isolation=isolation, realtime_cpu=realtime_cpu
-        )
+            server, scenario_path, overrides, isolation=isolation, realtime_cpu=realtime_cpu,
+            realtime_priority=realtime_priority,
+        )  # fmt: skip
     except BaseException:
         server.stop()
         raise
@@ -264,7 +271,7 @@ def serve(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``rollerrig dashboard [SCENARIO.toml] [--host H] [--port P] [--set KEY=VALUE ...]
-    [--realtime-cpu N]``."""
+    [--realtime-cpu N [--realtime-priority P]]``."""
     parser = argparse.ArgumentParser(prog="rollerrig dashboard", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", nargs="?", default=None, help="scenario TOML (default: Scenario 2)")
     parser.add_argument("--host", default="127.0.0.1")
@@ -278,14 +285,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="run the simulation on CPU N alone, the dashboard on the others (a browser on this "
         "machine: start it on the others too, e.g. taskset -c 0 chromium; docs/dashboard.md)",
     )  # fmt: skip
+    parser.add_argument(
+        "--realtime-priority", type=int, default=None, metavar="P",
+        help="with --realtime-cpu: the simulation's thread under SCHED_FIFO at priority P (1-99) while "
+        "paced in real time (needs root, CAP_SYS_NICE or an rtprio limit; docs/dashboard.md)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.realtime_cpu is not None:
         try:
             check_realtime_cpu(args.realtime_cpu)
         except (ValueError, OSError) as exc:
             parser.exit(2, f"error: --realtime-cpu: {exc}\n")
+    if args.realtime_priority is not None:
+        if args.realtime_cpu is None:
+            parser.exit(2, "error: --realtime-priority needs --realtime-cpu (a CPU of its own)\n")
+        try:
+            check_realtime_priority(args.realtime_priority)
+        except (ValueError, OSError) as exc:
+            parser.exit(2, f"error: --realtime-priority: {exc}\n")
     try:
-        serve(args.scenario, args.host, args.port, overrides=args.overrides, realtime_cpu=args.realtime_cpu)
+        serve(
+            args.scenario, args.host, args.port, overrides=args.overrides, realtime_cpu=args.realtime_cpu,
+            realtime_priority=args.realtime_priority,
+        )  # fmt: skip
     except ConfigError as exc:
         parser.exit(2, f"error: {exc}\n")
     except KeyboardInterrupt:  # during start-up: the server is already stopped

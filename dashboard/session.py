@@ -60,7 +60,13 @@ from typing import Any, Literal, Protocol
 import cloudpickle
 import numpy as np
 
-from rollerrig.cpu_affinity import check_realtime_cpu, pin_process
+from rollerrig.cpu_affinity import (
+    check_realtime_cpu,
+    check_realtime_priority,
+    pin_process,
+    set_normal_priority,
+    set_realtime_priority,
+)
 from rollerrig.dashboard.history import Channel, SignalHistory
 from rollerrig.dashboard.scene import ContactForce, Pose
 from rollerrig.pacing import run_to_end
@@ -142,6 +148,9 @@ class LoopSettings:
     """Recorded signals the history needs (``"time"`` and the channels' signals)."""
     realtime_cpu: int | None = None
     """The CPU the simulation process keeps to itself (:mod:`rollerrig.cpu_affinity`), or None."""
+    realtime_priority: int | None = None
+    """The ``SCHED_FIFO`` priority of the simulation's thread while the pacing is real time
+    (:mod:`rollerrig.cpu_affinity`), or None."""
 
 
 @dataclass(frozen=True)
@@ -205,6 +214,7 @@ class SessionLoop:
         self._published = -float("inf")
         self._publishing = False  # a snapshot is in the simulation's deferred work
         self._poses: dict[str, Pose] = {}
+        self._apply_priority()
         self._build()
         self._publish()
 
@@ -239,6 +249,7 @@ class SessionLoop:
         elif cmd.name == "pacing":
             self._pacing = cmd.value
             self._sim.set_pacing(self._pacing)
+            self._apply_priority()
             self._meter.clear()
         elif cmd.name == "live":
             name, value = cmd.value
@@ -253,6 +264,16 @@ class SessionLoop:
             except Exception as exc:  # noqa: BLE001 - handed to the caller
                 self._emit(("result", cmd.call_id, False, exc))
         self._publish()
+
+    def _apply_priority(self) -> None:
+        """The thread at ``settings.realtime_priority`` while the pacing is real time (it then
+        sleeps in every wait), at the normal policy otherwise; nothing without a priority."""
+        if self.settings.realtime_priority is None:
+            return
+        if self._pacing == "realtime":
+            set_realtime_priority(self.settings.realtime_priority)
+        else:
+            set_normal_priority()
 
     def _apply_live(self, name: str, value: Any) -> None:
         if name == "mu":
@@ -427,8 +448,9 @@ class SimulationSession:
     simulation after a reset. The :attr:`history` keeps ``channels`` for the last
     ``history_seconds`` [s] of the run. ``realtime_cpu`` (``isolation="process"`` only): the
     simulation process runs on that CPU alone and this process on the others
-    (:mod:`rollerrig.cpu_affinity`). The constructor returns once the simulation is built (its
-    exception if the build fails).
+    (:mod:`rollerrig.cpu_affinity`); ``realtime_priority`` (with ``realtime_cpu`` only): its
+    thread runs under ``SCHED_FIFO`` at that priority while the pacing is real time. The
+    constructor returns once the simulation is built (its exception if the build fails).
     """
 
     def __init__(
@@ -446,6 +468,7 @@ class SimulationSession:
         isolation: Isolation = "thread",
         start_timeout: float = 300.0,
         realtime_cpu: int | None = None,
+        realtime_priority: int | None = None,
     ) -> None:
         if not chunk > 0.0:
             raise ValueError(f"SimulationSession: chunk must be > 0 s, got {chunk!r}")
@@ -456,6 +479,10 @@ class SimulationSession:
             if isolation != "process":
                 raise ValueError("SimulationSession: realtime_cpu needs isolation='process'")
             other_cpus = check_realtime_cpu(realtime_cpu)
+        if realtime_priority is not None:
+            if realtime_cpu is None:  # measured: beside a browser page on shared CPUs it is worse
+                raise ValueError("SimulationSession: realtime_priority needs realtime_cpu (a CPU of its own)")
+            check_realtime_priority(realtime_priority)
         self.factory = factory
         self.max_chunk = chunk
         self.channels = channels
@@ -476,7 +503,7 @@ class SimulationSession:
         self._start_error: BaseException | None = None
         settings = LoopSettings(
             chunk, quantum, target_wall, publish_period, duration, pacing,
-            frozenset({"time", *(name for name, _ in channels)}), realtime_cpu,
+            frozenset({"time", *(name for name, _ in channels)}), realtime_cpu, realtime_priority,
         )  # fmt: skip
         if isolation == "thread":
             self._commands: queue.Queue[_Command] = queue.Queue()

@@ -88,6 +88,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_output_options(run, "an output folder that already holds a run", "the PNG plots")
     run.add_argument("--mat", action="store_true", help="also write timeseries.mat (MATLAB)")
+    run.add_argument(
+        "--realtime-cpu", type=int, default=None, metavar="N", help="run the simulation on CPU N (Linux)"
+    )
+    run.add_argument(
+        "--realtime-priority", type=int, default=None, metavar="P",
+        help="a paced run's thread under SCHED_FIFO at priority P (1-99; needs root, CAP_SYS_NICE or an "
+        "rtprio limit; docs/scenarios.md, Performance)",
+    )  # fmt: skip
     check = sub.add_parser("check", help="compare a run's metrics with the scenario's [acceptance]")
     check.add_argument("results", type=Path, help="directory written by 'rollerrig run'")
     check.add_argument("--scenario", help="take [acceptance] from this scenario instead of DIR/config.toml")
@@ -140,6 +148,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from rollerrig.cpu_affinity import check_realtime, realtime
     from rollerrig.metrics import SUMMARY_KEYS
     from rollerrig.results import check_output_folder, prepare_output_folder, run_and_write
     from rollerrig.scenario import load_scenario
@@ -154,6 +163,11 @@ def _run(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / scenario.config.name
     check_output_folder(out, scenario, overwrite=args.overwrite)
     c = scenario.config
+    paced = c.pacing == "realtime"
+    try:
+        check_realtime(args.realtime_cpu, args.realtime_priority, paced)
+    except (ValueError, OSError) as exc:
+        raise ConfigError(f"--realtime-cpu/--realtime-priority: {exc}") from None
     print(f"rollerrig: {c.name} ({c.backend}, {c.duration} s) -> {out}")
     start_time, start = datetime.now(UTC), time.perf_counter()
     try:
@@ -167,7 +181,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"rollerrig run: could not build the model: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     prepare_output_folder(out, overwrite=args.overwrite)  # only now: a failed build loses nothing
-    metrics = run_and_write(out, sim, start_time, start, progress=not args.quiet)
+    placement = realtime(args.realtime_cpu, args.realtime_priority, paced)
+    metrics = run_and_write(out, sim, start_time, start, progress=not args.quiet, during_run=placement)
     if sim.failure is not None:
         print(f"rollerrig: run stopped: {sim.failure}", file=sys.stderr)
         print(f"rollerrig: results up to t = {sim.t:.3f} s saved in {out}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""A CPU of its own for the paced simulation: pinning processes, all their threads, to CPUs.
+"""A CPU of its own and a real-time priority for the paced simulation.
 
 A paced HIL run needs about half of one core; a software-rendered browser page on the same
 two-core machine takes more than one (measured: 0.9-1.2 cores of Chromium with SwiftShader while
@@ -7,15 +7,30 @@ its deadlines (17-22 % of the ticks late, ``benchmarks/paced.py``). As on a real
 where the loop owns an isolated core, ``rollerrig dashboard --realtime-cpu N`` pins the
 simulation process to CPU ``N`` and the dashboard's own process to the others; a browser on the
 same machine is started on those others too (``taskset -c 0 chromium ...``; the dashboard cannot
-move another program). Then 0.75-3 % of the ticks are late (``docs/scenarios.md``).
+move another program).
 
-Linux only (``os.sched_setaffinity``); the errors name the CPU and what is allowed.
+Pinned, the simulation still loses its CPU now and then to what the kernel runs there (its
+workers, DAMON, the machine's agents: ``benchmarks/machine_stalls.py``), for milliseconds at a
+time, and with the page those stalls made 2.1-2.8 % of the ticks late, nearly all of them off
+the CPU (``rollerrig.pacing``). ``--realtime-priority P`` also runs the simulation's thread
+under the kernel's real-time policy ``SCHED_FIFO`` at priority ``P`` (1-99): a normal task no
+longer preempts it, and runs in its waits instead (0.1-0.75 % late, ``docs/scenarios.md``).
+The thread sleeps in every wait of a paced run, so it leaves its CPU to the rest about half of
+the time; without pacing it would keep it, so the priority is refused there (:func:`realtime`,
+``rollerrig run --realtime-cpu N --realtime-priority P`` for a headless paced run).
+The policy needs the right to it (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit); threads and
+processes started later run at the normal policy (``SCHED_RESET_ON_FORK``).
+
+Linux only (``os.sched_setaffinity``, ``os.sched_setscheduler``); the errors name the CPU or
+priority and what is allowed.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+import threading
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -52,3 +67,81 @@ def pin_process(pid: int, cpus: Iterable[int]) -> int:
             continue
         pinned += 1
     return pinned
+
+
+def _fifo_range() -> tuple[int, int]:
+    if not hasattr(os, "sched_setscheduler"):
+        raise OSError("a real-time priority needs Linux (os.sched_setscheduler)")
+    return os.sched_get_priority_min(os.SCHED_FIFO), os.sched_get_priority_max(os.SCHED_FIFO)
+
+
+def set_realtime_priority(priority: int) -> None:
+    """Run the calling thread under ``SCHED_FIFO`` at ``priority`` (module docstring); raises
+    ``ValueError`` for a priority outside the policy's range and ``PermissionError`` naming what
+    grants the right when this user may not use it."""
+    low, high = _fifo_range()
+    if not (isinstance(priority, int) and low <= priority <= high):
+        raise ValueError(f"realtime priority {priority!r} is outside SCHED_FIFO's range {low}-{high}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
+    except PermissionError as exc:
+        raise PermissionError(
+            f"realtime priority {priority}: this user may not use SCHED_FIFO (it needs root, "
+            "CAP_SYS_NICE or an rtprio limit: ulimit -r, /etc/security/limits.conf)"
+        ) from exc
+
+
+def set_normal_priority() -> None:
+    """Run the calling thread under the normal policy again (``SCHED_OTHER``)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def check_realtime_priority(priority: int) -> None:
+    """Raise what :func:`set_realtime_priority` would, without changing this thread (it tries in
+    a thread of its own that then ends)."""
+    errors: list[BaseException] = []
+
+    def attempt() -> None:
+        try:
+            set_realtime_priority(priority)
+        except (ValueError, OSError) as exc:
+            errors.append(exc)
+
+    probe = threading.Thread(target=attempt, name="rollerrig-priority-check")
+    probe.start()
+    probe.join()
+    if errors:
+        raise errors[0]
+
+
+def check_realtime(cpu: int | None, priority: int | None, paced: bool) -> None:
+    """Raise what :func:`realtime` would refuse (``ValueError``, ``OSError``), changing nothing."""
+    if priority is not None and not paced:
+        raise ValueError(
+            f"realtime priority {priority}: only for a run paced in real time "
+            "(pacing = 'realtime'), whose thread sleeps in its waits"
+        )
+    if cpu is not None:
+        check_realtime_cpu(cpu)
+    if priority is not None:
+        check_realtime_priority(priority)
+
+
+@contextmanager
+def realtime(cpu: int | None, priority: int | None, paced: bool) -> Iterator[None]:
+    """This process pinned to ``cpu`` and this thread at the real-time ``priority`` (each when
+    not None) for the ``with`` block, as before afterwards. A priority needs a ``paced`` run (a
+    thread that never waits would keep its CPU from every normal task; :func:`check_realtime`)."""
+    check_realtime(cpu, priority, paced)
+    affinity = allowed_cpus()
+    if cpu is not None:
+        pin_process(0, {cpu})
+    try:
+        if priority is not None:
+            set_realtime_priority(priority)
+        yield
+    finally:
+        if priority is not None:
+            set_normal_priority()
+        if cpu is not None:
+            pin_process(0, affinity)

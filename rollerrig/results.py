@@ -25,6 +25,7 @@ import json
 import math
 import shutil
 import time
+from contextlib import AbstractContextManager, nullcontext
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -376,13 +377,16 @@ def prepare_output_folder(out_dir: Path, overwrite: bool = False) -> None:
 
 
 def run_and_write(
-    out_dir: str | Path, sim: HilSimulation, start_time: datetime, start: float, progress: bool = False
-) -> dict[str, Any]:
+    out_dir: str | Path, sim: HilSimulation, start_time: datetime, start: float, progress: bool = False,
+    during_run: AbstractContextManager[object] | None = None,
+) -> dict[str, Any]:  # fmt: skip
     """Run ``sim`` to its scenario's end (:meth:`HilSimulation.run`; a failure stops it) and
     :func:`write_results` into ``out_dir``: its real-time factor, failure and pacing report, and
     the wall time since ``start`` (``time.perf_counter()`` before the model was built) as of the
-    run's end. Returns the metrics written."""
-    record = sim.run(progress=progress)
+    run's end. ``during_run``: entered for the run alone, not the writing (e.g.
+    :func:`rollerrig.cpu_affinity.realtime`). Returns the metrics written."""
+    with during_run or nullcontext():
+        record = sim.run(progress=progress)
     wall_time_s = time.perf_counter() - start
     return write_results(
         out_dir, sim.scenario, record, sim.realtime_factor, sim.failure,

@@ -1,17 +1,31 @@
-"""Pinning for a CPU of its own (``rollerrig.cpu_affinity``): every thread of a process is
-pinned, the errors name the CPU, and a dashboard session with ``realtime_cpu`` runs its
-simulation process on that CPU alone and its own process on the others."""
+"""A CPU of its own and a real-time priority (``rollerrig.cpu_affinity``): every thread of a
+process is pinned, the errors name the CPU or priority, and a dashboard session with
+``realtime_cpu`` runs its simulation process on that CPU alone and its own process on the
+others; with ``realtime_priority`` its simulation thread runs under SCHED_FIFO while paced in
+real time, and threads it starts do not."""
 
 from __future__ import annotations
 
 import os
+import resource
+import shutil
 import subprocess
 import sys
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
-from rollerrig.cpu_affinity import allowed_cpus, check_realtime_cpu, pin_process
+from rollerrig.cpu_affinity import (
+    allowed_cpus,
+    check_realtime_cpu,
+    check_realtime_priority,
+    pin_process,
+    realtime,
+    set_normal_priority,
+    set_realtime_priority,
+)
 from rollerrig.dashboard.session import SimulationSession
 from tests.test_dashboard import smoke_2d
 
@@ -94,3 +108,137 @@ def test_the_dashboard_refuses_a_cpu_it_may_not_use(capsys: pytest.CaptureFixtur
         main(["--realtime-cpu", "4096", "--port", "0"])
     assert exit_info.value.code == 2
     assert "--realtime-cpu: realtime CPU 4096 is not one this process may use" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the real-time priority
+def may_use_fifo(priority: int = 10) -> bool:
+    """Whether this user may run a thread under SCHED_FIFO at ``priority`` (tried in a thread)."""
+    try:
+        check_realtime_priority(priority)
+    except PermissionError:
+        return False
+    return True
+
+
+FIFO_ALLOWED = pytest.mark.skipif(not may_use_fifo(), reason="this user may not use SCHED_FIFO")
+
+
+def in_a_thread(fn: Callable[[], object]) -> object:
+    """``fn()`` in a thread of its own (so that this test's thread keeps its policy)."""
+    out: list[object] = []
+    thread = threading.Thread(target=lambda: out.append(fn()))
+    thread.start()
+    thread.join()
+    return out[0]
+
+
+def policy(tid: int = 0) -> int:
+    return os.sched_getscheduler(tid) & ~os.SCHED_RESET_ON_FORK
+
+
+def test_a_priority_outside_the_range_is_named() -> None:
+    for priority in (0, 100, -3):
+        with pytest.raises(ValueError, match=r"realtime priority -?\d+ is outside SCHED_FIFO's range 1-99"):
+            check_realtime_priority(priority)
+
+
+def test_without_the_right_the_priority_is_refused_naming_what_grants_it() -> None:
+    """A user without the right (here: an rtprio limit of 0 and, for root, no CAP_SYS_NICE) gets
+    one message that says what would grant it."""
+    code = """
+from rollerrig.cpu_affinity import check_realtime_priority
+try:
+    check_realtime_priority(10)
+except PermissionError as exc:
+    print(exc)
+"""
+    command = [sys.executable, "-c", code]
+    if os.geteuid() == 0:  # root may use SCHED_FIFO whatever its limit says: drop the capability
+        if shutil.which("setpriv") is None:
+            pytest.skip("root, and no setpriv (util-linux) to drop CAP_SYS_NICE")
+        command = ["setpriv", "--inh-caps=-sys_nice", "--bounding-set=-sys_nice", *command]
+
+    def no_rtprio_limit() -> None:
+        resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+
+    out = subprocess.run(command, capture_output=True, text=True, check=True, preexec_fn=no_rtprio_limit)
+    assert "realtime priority 10: this user may not use SCHED_FIFO (it needs root, CAP_SYS_NICE" in out.stdout
+
+
+@FIFO_ALLOWED
+def test_the_priority_is_the_threads_alone_and_not_of_the_threads_it_starts() -> None:
+    def body() -> tuple[int, int, int]:
+        set_realtime_priority(10)
+        started = in_a_thread(policy)
+        mine = policy()
+        set_normal_priority()
+        return mine, started, policy()
+
+    assert in_a_thread(body) == (os.SCHED_FIFO, os.SCHED_OTHER, os.SCHED_OTHER)
+    assert policy() == os.SCHED_OTHER
+
+
+@FIFO_ALLOWED
+def test_the_realtime_block_sets_and_restores_the_policy_and_refuses_an_unpaced_run() -> None:
+    def body() -> tuple[int, int]:
+        with realtime(None, 10, paced=True):
+            inside = policy()
+        return inside, policy()
+
+    assert in_a_thread(body) == (os.SCHED_FIFO, os.SCHED_OTHER)
+    with (
+        pytest.raises(ValueError, match="only for a run paced in real time"),
+        realtime(None, 10, paced=False),
+    ):
+        pass
+
+
+def test_realtime_priority_needs_a_cpu_of_its_own() -> None:
+    with pytest.raises(ValueError, match="realtime_priority needs realtime_cpu"):
+        SimulationSession(smoke_2d, lambda sim: [], isolation="process", realtime_priority=10)
+
+
+@TWO_CPUS
+@FIFO_ALLOWED
+def test_a_session_runs_its_simulation_thread_at_the_priority_while_paced_in_real_time() -> None:
+    before = os.sched_getaffinity(0)
+    session = None
+    try:
+        session = SimulationSession(
+            smoke_2d, lambda sim: [], isolation="process", realtime_cpu=max(before), realtime_priority=10
+        )
+        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO  # the default pacing
+        session.set_pacing("fast")
+        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_OTHER
+        session.set_pacing("realtime")
+        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO
+    finally:
+        if session is not None:
+            session.close()
+        pin_process(0, before)
+
+
+def test_the_commands_refuse_a_priority_they_cannot_apply(capsys: pytest.CaptureFixture[str]) -> None:
+    """``rollerrig dashboard --realtime-priority`` needs ``--realtime-cpu``; ``rollerrig run
+    --realtime-priority`` needs a paced run; both refuse before building anything."""
+    from rollerrig.cli import main as cli_main
+    from rollerrig.dashboard.app import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--realtime-priority", "10", "--port", "0"])
+    assert exit_info.value.code == 2
+    assert "--realtime-priority needs --realtime-cpu" in capsys.readouterr().err
+    assert (
+        cli_main(
+            [
+                "run",
+                "scenario2_imbalance_filter_smoke",
+                "--realtime-priority",
+                "10",
+                "--out",
+                "/nonexistent/x",
+            ]
+        )
+        == 2
+    )
+    assert "only for a run paced in real time" in capsys.readouterr().err
