@@ -16,7 +16,9 @@ the CPU (``rollerrig.pacing``). ``--realtime-priority P`` also runs the simulati
 under the kernel's real-time policy ``SCHED_FIFO`` at priority ``P`` (1-99): a normal task no
 longer preempts it, and runs in its waits instead (0.1-0.75 % late, ``docs/scenarios.md``).
 The thread sleeps in every wait of a paced run, so it leaves its CPU to the rest about half of
-the time; without pacing it would keep it, so the priority is refused there (:func:`realtime`,
+the time (a model slower than real time never sleeps: the kernel then holds the thread to 95 % of
+each second, ``/proc/sys/kernel/sched_rt_runtime_us``, and the ticks it misses are counted as
+usual); without pacing it would keep its CPU, so the priority is refused there (:func:`realtime`,
 ``rollerrig run --realtime-cpu N --realtime-priority P`` for a headless paced run).
 The policy needs the right to it (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit); threads and
 processes started later run at the normal policy (``SCHED_RESET_ON_FORK``).
