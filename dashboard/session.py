@@ -214,8 +214,8 @@ class SessionLoop:
         self._published = -float("inf")
         self._publishing = False  # a snapshot is in the simulation's deferred work
         self._poses: dict[str, Pose] = {}
-        self._apply_priority()
         self._build()
+        self._apply_priority()
         self._publish()
 
     def run(self, next_command: Callable[[bool], _Command | None]) -> None:
@@ -267,7 +267,8 @@ class SessionLoop:
 
     def _apply_priority(self) -> None:
         """The thread at ``settings.realtime_priority`` while the pacing is real time (it then
-        sleeps in every wait), at the normal policy otherwise; nothing without a priority."""
+        sleeps in every wait), at the normal policy otherwise and while a simulation is built;
+        nothing without a priority."""
         if self.settings.realtime_priority is None:
             return
         if self._pacing == "realtime":
@@ -309,12 +310,16 @@ class SessionLoop:
         self._state = "paused"
         self._emit(("history", float(self._sim.dt)))  # empty until the new simulation is built
         self._seen = 0
+        if self.settings.realtime_priority is not None:
+            set_normal_priority()  # a build computes for seconds without a wait
         try:
             self._build()
             for name, value in self._live.items():
                 self._apply_live(name, value)
         except Exception as exc:  # noqa: BLE001 - shown in the page
             self._fail(exc)
+        finally:
+            self._apply_priority()
         self._meter.clear()
 
     def _fail(self, exc: BaseException) -> None:

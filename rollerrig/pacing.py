@@ -22,8 +22,10 @@ its computing, whichever is later. A late tick that in this replay is within ``L
 was made late by the time the thread spent off the CPU although it had work (another task had
 its CPU: the kernel's threads, another process on a shared CPU; or it was blocked): it is an
 **off-CPU overrun** (``overruns_off_cpu``); the others are the model's own
-(``own_overrun_share``). A pause of the whole virtual machine may count as the guest's CPU
-time: such a stall counts as the model's, so the split never understates the model's share.
+(``own_overrun_share``). The split cannot tell a thread that was preempted from one that blocked
+of its own accord (in a tick the simulation waits on nothing; the dashboard's snapshot, sent to
+its pipe in the slack, took at most 0.09 ms), and a pause of the whole virtual machine may count
+as the guest's CPU time, hence as the model's.
 On this 2-core virtual machine a bare spin loop, with nothing else running, loses its CPU for
 1.5-4.6 ms a few times in 15 s (to the kernel's workers, ``benchmarks/machine_stalls.py``), and
 each such stall makes the next few ticks late while the model catches up.

@@ -212,6 +212,8 @@ def test_a_session_runs_its_simulation_thread_at_the_priority_while_paced_in_rea
         assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_OTHER
         session.set_pacing("realtime")
         assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO
+        session.reset()  # built at the normal policy, then paced again
+        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO
     finally:
         if session is not None:
             session.close()
