@@ -60,27 +60,28 @@ def test_a_model_slower_than_its_period_is_late_on_its_own_account() -> None:
     assert report["overruns_off_cpu"] == 0 and report["own_overrun_share"] == 7 / 8
 
 
-def test_a_thread_off_the_cpu_makes_off_cpu_overruns_through_its_catch_up() -> None:
-    """A tick that loses 4 ms off the CPU (a sleep stands for the kernel taking the CPU), then
-    ticks of 0.2 ms of work: the late tick and the catch-up after it are off-CPU overruns, and
-    the model's own share is zero; the same stall followed by 1.5 ms ticks is the model's."""
+def _stall_then_compute(ticks: int, cpu_seconds: float) -> Pacer:
+    """A pacer whose first tick loses 4 ms off the CPU (a sleep stands for the kernel taking the
+    CPU), then ``ticks`` ticks of ``cpu_seconds`` of work each."""
     dt = 1e-3
     pacer = Pacer(dt)
     pacer.wait(0.0)
     time.sleep(4e-3)
-    for k in range(1, 12):
+    for k in range(1, ticks + 1):
         pacer.wait(k * dt)
-        _compute(2e-4)
-    report = pacer.report()
+        _compute(cpu_seconds)
+    return pacer
+
+
+def test_a_thread_off_the_cpu_makes_off_cpu_overruns_through_its_catch_up() -> None:
+    """After the stall, ticks of 0.2 ms of work: the late tick and the catch-up after it are
+    off-CPU overruns, and the model's own share is zero; the same stall followed by 1.5 ms
+    ticks is the model's from the second late tick on."""
+    report = _stall_then_compute(11, 2e-4).report()
     assert report["overruns"] >= 3  # the deadlines of 1, 2, 3 ms passed in the stall
     assert report["overruns_off_cpu"] == report["overruns"] and report["own_overrun_share"] == 0.0
 
-    slow = Pacer(dt)
-    slow.wait(0.0)
-    time.sleep(4e-3)
-    for k in range(1, 8):
-        slow.wait(k * dt)
-        _compute(1.5e-3)
+    slow = _stall_then_compute(7, 1.5e-3)
     # the first late tick is the stall's; from then on the model falls further behind on its own
     assert slow.overruns == 7 and slow.overruns_off_cpu == 1
 
