@@ -227,6 +227,13 @@ def _check(args: argparse.Namespace) -> int:
         print("rollerrig check: the scenario has no [acceptance] criteria")
         return EXIT_OK
     print(format_acceptance(rows))
+    pacing = metrics.get("pacing") or {}
+    if pacing.get("overruns") and "overruns_off_cpu" in pacing:  # (older runs did not split them)
+        print(
+            f"rollerrig check: of the {pacing['overruns']} late ticks, {pacing['overruns_off_cpu']} were "
+            f"late because the simulation thread was off its CPU (the machine's; rollerrig.pacing), "
+            f"{pacing['overruns'] - pacing['overruns_off_cpu']} on the model's account"
+        )
     missing = [r["criterion"] for r in rows if r["value"] is None]
     if missing:
         whose = " (the criteria of --scenario, not of the run)" if args.scenario else ""

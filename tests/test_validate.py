@@ -149,6 +149,24 @@ def test_check_shows_why_a_run_has_no_metrics(short_run: Path, tmp_path: Path, c
     assert "notes: braking metrics: the run has no brake command" in capsys.readouterr().out
 
 
+def test_check_says_how_many_late_ticks_were_off_the_cpu(short_run: Path, tmp_path: Path, capsys) -> None:
+    """A paced run's late ticks, split as the pacer counted them (``rollerrig.pacing``)."""
+    out = tmp_path / "run"
+    shutil.copytree(short_run, out)
+    metrics = json.loads((out / "metrics.json").read_text())
+    ticks, late, off_cpu = 2000, 7, 5
+    metrics["pacing"] = {
+        "pacing": "realtime", "ticks": ticks, "overruns": late, "overrun_share": late / ticks,
+        "overruns_off_cpu": off_cpu, "own_overrun_share": (late - off_cpu) / ticks,
+        "worst_lateness_ms": 3.0, "idle_share": 0.5, "deferred_slices": 0, "forced_slices": 0,
+    }  # fmt: skip
+    (out / "metrics.json").write_text(json.dumps(metrics))
+    main(["check", str(out)])
+    printed = capsys.readouterr().out
+    assert "of the 7 late ticks, 5 were late because the simulation thread was off its CPU" in printed
+    assert "2 on the model's account" in printed
+
+
 def test_fmu_export_refuses_a_scenario_whose_model_cannot_be_built(tmp_path: Path, capsys) -> None:
     """Before: the FMU was written and failed in the importer's initialisation, the reason only in
     its debug log."""
