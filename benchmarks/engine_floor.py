@@ -9,33 +9,43 @@ kept):
 * ``no kernel``: the evaluation replaced by a no-op (the loads keep their last values): Exudyn's
   solver, the seven load callbacks, the state reads and the step hook;
 * ``no kernel, no state reads``: also without the two ``GetODE2Coordinates`` calls per
-  evaluation: Exudyn and the callbacks alone.
+  evaluation: Exudyn and the callbacks alone;
+* ``... no suspensions``: also without the suspensions' spring-dampers (Exudyn's
+  ``CreateCartesianSpringDamper`` and ``CreateRigidBodySpringDamper`` made no-ops during the
+  build): what Exudyn's connectors cost.
 
 It prints the wall time per 1 ms of simulated time of each and the differences (the kernel, the
-state reads). The physics of the second and third runs is meaningless (no contact forces);
-only their cost counts.
+state reads, the suspensions). The physics of all but the first run is meaningless (no contact
+forces, no suspensions); only their cost counts.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
+from unittest import mock
 
+import exudyn as exu
 from quick import add_quick_flag, apply_quick
 
 from rollerrig.rig_model.exudyn_rig.model import RigModel
 from rollerrig.scenario import load_scenario
 
-CASES = ("full", "no kernel", "no kernel, no state reads")
+CASES = ("full", "no kernel", "no kernel, no state reads", "... no suspensions")
 
 
 def advance_wall(scenario_name: str, case: str, sim_time: float) -> float:
     """Wall seconds of ``sim_time`` simulated seconds of the bare rig model in ``case``."""
     scenario = load_scenario(scenario_name)
-    model = RigModel(scenario.rig_model_config(), sample_time=scenario.config.hil.dt)
+    with contextlib.ExitStack() as build:
+        if case == CASES[3]:
+            for name in ("CreateCartesianSpringDamper", "CreateRigidBodySpringDamper"):
+                build.enter_context(mock.patch.object(exu.MainSystem, name, lambda *a, **k: None))
+        model = RigModel(scenario.rig_model_config(), sample_time=scenario.config.hil.dt)
     if case != "full":
         model._evaluate = lambda q, v, compute_contact=True: None  # noqa: SLF001 - the probe
-    if case == "no kernel, no state reads":
+    if case in CASES[2:]:
         state = model._current()  # noqa: SLF001
         model._current = lambda: state  # noqa: SLF001
     start = time.perf_counter()
@@ -62,7 +72,8 @@ def main() -> None:
         print(f"  {case:28s} {per_ms[case]:7.1f} us per 1 ms simulated")
     print(f"  -> compiled kernel           {per_ms['full'] - per_ms['no kernel']:7.1f} us")
     print(f"  -> state reads               {per_ms['no kernel'] - per_ms[CASES[2]]:7.1f} us")
-    print(f"  -> Exudyn and the callbacks  {per_ms[CASES[2]]:7.1f} us")
+    print(f"  -> suspensions (connectors)  {per_ms[CASES[2]] - per_ms[CASES[3]]:7.1f} us")
+    print(f"  -> Exudyn and the callbacks  {per_ms[CASES[3]]:7.1f} us (without the suspensions)")
 
 
 if __name__ == "__main__":
