@@ -63,6 +63,8 @@ def main() -> None:
     args = apply_quick(parser.parse_args(), seconds=0.5)
     affinity = allowed_cpus()
     cpus = sorted(affinity) if args.cpus is None else args.cpus
+    for cpu in set(cpus) - affinity:
+        parser.error(f"--cpus: CPU {cpu} is not one this process may use: {sorted(affinity)}")
     before = task_times()
     try:
         for cpu in cpus:
@@ -74,7 +76,7 @@ def main() -> None:
             wall, on_cpu = max(gaps, default=(0.0, 0.0))
             print(
                 f"CPU {cpu}: {args.seconds:g} s of spinning, gaps: {counts}; longest {1e3 * wall:.2f} ms, "
-                f"{1e3 * (wall - on_cpu):.2f} ms of it off the CPU"
+                f"{1e3 * max(wall - on_cpu, 0.0):.2f} ms of it off the CPU"
             )
     finally:
         pin_process(0, affinity)

@@ -108,7 +108,7 @@ def line(label: str, report: dict) -> str:
     return (
         f"  {label:42s} {report['ticks']:6d} ticks, {report['overruns']:5d} late "
         f"({100 * report['overrun_share']:5.2f} %; the model's own: "
-        f"{report['overruns'] - report['overruns_off_cpu']:4d}, {100 * report['own_overrun_share']:5.2f} %), "
+        f"{report['own_overruns']:4d}, {100 * report['own_overrun_share']:5.2f} %), "
         f"worst {report['worst_lateness_ms']:6.1f} ms, "
         f"idle {100 * report['idle_share']:4.1f} %"
     )

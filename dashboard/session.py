@@ -259,16 +259,30 @@ class SessionLoop:
             except Exception as exc:  # noqa: BLE001 - shown in the page
                 self._fail(exc)
         elif cmd.name == "call":
-            try:
-                self._emit(("result", cmd.call_id, True, cmd.value(self._sim)))
-            except Exception as exc:  # noqa: BLE001 - handed to the caller
-                self._emit(("result", cmd.call_id, False, exc))
+            with self._normal_priority():  # e.g. the CSV export: it computes without a wait
+                try:
+                    self._emit(("result", cmd.call_id, True, cmd.value(self._sim)))
+                except Exception as exc:  # noqa: BLE001 - handed to the caller
+                    self._emit(("result", cmd.call_id, False, exc))
         self._publish()
+
+    @contextlib.contextmanager
+    def _normal_priority(self) -> Iterator[None]:
+        """The thread at the normal policy for work without waits (a build, a call), then as
+        :meth:`_apply_priority` says."""
+        if self.settings.realtime_priority is None:
+            yield
+            return
+        set_normal_priority()
+        try:
+            yield
+        finally:
+            self._apply_priority()
 
     def _apply_priority(self) -> None:
         """The thread at ``settings.realtime_priority`` while the pacing is real time (it then
-        sleeps in every wait), at the normal policy otherwise and while a simulation is built;
-        nothing without a priority."""
+        sleeps in every wait), at the normal policy otherwise and while a simulation is built or
+        a call runs; nothing without a priority."""
         if self.settings.realtime_priority is None:
             return
         if self._pacing == "realtime":
@@ -310,16 +324,13 @@ class SessionLoop:
         self._state = "paused"
         self._emit(("history", float(self._sim.dt)))  # empty until the new simulation is built
         self._seen = 0
-        if self.settings.realtime_priority is not None:
-            set_normal_priority()  # a build computes for seconds without a wait
-        try:
-            self._build()
-            for name, value in self._live.items():
-                self._apply_live(name, value)
-        except Exception as exc:  # noqa: BLE001 - shown in the page
-            self._fail(exc)
-        finally:
-            self._apply_priority()
+        with self._normal_priority():  # a build computes for seconds without a wait
+            try:
+                self._build()
+                for name, value in self._live.items():
+                    self._apply_live(name, value)
+            except Exception as exc:  # noqa: BLE001 - shown in the page
+                self._fail(exc)
         self._meter.clear()
 
     def _fail(self, exc: BaseException) -> None:

@@ -181,7 +181,9 @@ def _run(args: argparse.Namespace) -> int:
         print(f"rollerrig run: could not build the model: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     prepare_output_folder(out, overwrite=args.overwrite)  # only now: a failed build loses nothing
-    placement = realtime(args.realtime_cpu, args.realtime_priority, paced)
+    placement = None
+    if args.realtime_cpu is not None or args.realtime_priority is not None:
+        placement = realtime(args.realtime_cpu, args.realtime_priority, paced)
     metrics = run_and_write(out, sim, start_time, start, progress=not args.quiet, during_run=placement)
     if sim.failure is not None:
         print(f"rollerrig: run stopped: {sim.failure}", file=sys.stderr)
@@ -228,11 +230,11 @@ def _check(args: argparse.Namespace) -> int:
         return EXIT_OK
     print(format_acceptance(rows))
     pacing = metrics.get("pacing") or {}
-    if pacing.get("overruns") and "overruns_off_cpu" in pacing:  # (older runs did not split them)
+    if pacing.get("overruns") and "own_overruns" in pacing:  # (older runs did not split them)
         print(
             f"rollerrig check: of the {pacing['overruns']} late ticks, {pacing['overruns_off_cpu']} were "
-            f"late because the simulation thread was off its CPU (the machine's; rollerrig.pacing), "
-            f"{pacing['overruns'] - pacing['overruns_off_cpu']} on the model's account"
+            f"late because the simulation thread was off its CPU (preempted or blocked; rollerrig.pacing), "
+            f"{pacing['own_overruns']} on the model's account"
         )
     missing = [r["criterion"] for r in rows if r["value"] is None]
     if missing:

@@ -11,15 +11,18 @@ move another program).
 
 Pinned, the simulation still loses its CPU now and then to what the kernel runs there (its
 workers, DAMON, the machine's agents: ``benchmarks/machine_stalls.py``), for milliseconds at a
-time, and with the page those stalls made 2.1-2.8 % of the ticks late, nearly all of them off
+time, and with the page those stalls made 2.0-3.8 % of the ticks late, nearly all of them off
 the CPU (``rollerrig.pacing``). ``--realtime-priority P`` also runs the simulation's thread
 under the kernel's real-time policy ``SCHED_FIFO`` at priority ``P`` (1-99): a normal task no
-longer preempts it, and runs in its waits instead (0.1-0.75 % late, ``docs/scenarios.md``).
-The thread sleeps in every wait of a paced run, so it leaves its CPU to the rest about half of
-the time (a model slower than real time never sleeps: the kernel then holds the thread to 95 % of
-each second, ``/proc/sys/kernel/sched_rt_runtime_us``, and the ticks it misses are counted as
-usual); without pacing it would keep its CPU, so the priority is refused there (:func:`realtime`,
-``rollerrig run --realtime-cpu N --realtime-priority P`` for a headless paced run).
+longer preempts it, and runs in its waits instead (0.05-0.45 % late in 17 of 18 runs,
+``docs/scenarios.md``). The thread sleeps in every wait of a paced run but its last
+``rollerrig.pacing.SPIN`` seconds, which it spins, so it leaves its CPU to the rest for the
+sleeping part (a model slower than real time never sleeps: the kernel then holds the thread to
+95 % of each second, ``/proc/sys/kernel/sched_rt_runtime_us``, and the ticks it misses are
+counted as usual); without pacing it would keep its CPU, so the priority is refused there
+(:func:`realtime`, ``rollerrig run --realtime-cpu N --realtime-priority P`` for a headless paced
+run; the dashboard also asks for ``--realtime-cpu``, because beside a browser page on shared
+CPUs a real-time thread made it worse).
 The policy needs the right to it (root, ``CAP_SYS_NICE`` or an ``rtprio`` limit); threads and
 processes started later run at the normal policy (``SCHED_RESET_ON_FORK``).
 
@@ -29,6 +32,7 @@ priority and what is allowed.
 
 from __future__ import annotations
 
+import numbers
 import os
 import threading
 from collections.abc import Iterable, Iterator
@@ -82,10 +86,12 @@ def set_realtime_priority(priority: int) -> None:
     ``ValueError`` for a priority outside the policy's range and ``PermissionError`` naming what
     grants the right when this user may not use it."""
     low, high = _fifo_range()
-    if not (isinstance(priority, int) and low <= priority <= high):
+    if isinstance(priority, bool) or not isinstance(priority, numbers.Integral):
+        raise ValueError(f"realtime priority {priority!r}: a whole number in SCHED_FIFO's range {low}-{high}")
+    if not low <= priority <= high:
         raise ValueError(f"realtime priority {priority!r} is outside SCHED_FIFO's range {low}-{high}")
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(priority))
+        os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK, os.sched_param(int(priority)))
     except PermissionError as exc:
         raise PermissionError(
             f"realtime priority {priority}: this user may not use SCHED_FIFO (it needs root, "
@@ -94,8 +100,9 @@ def set_realtime_priority(priority: int) -> None:
 
 
 def set_normal_priority() -> None:
-    """Run the calling thread under the normal policy again (``SCHED_OTHER``)."""
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    """Run the calling thread under the normal policy again (``SCHED_OTHER``, keeping
+    ``SCHED_RESET_ON_FORK``: a user without ``CAP_SYS_NICE`` may not clear that flag)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER | os.SCHED_RESET_ON_FORK, os.sched_param(0))
 
 
 def check_realtime_priority(priority: int) -> None:
@@ -135,15 +142,17 @@ def realtime(cpu: int | None, priority: int | None, paced: bool) -> Iterator[Non
     not None) for the ``with`` block, as before afterwards. A priority needs a ``paced`` run (a
     thread that never waits would keep its CPU from every normal task; :func:`check_realtime`)."""
     check_realtime(cpu, priority, paced)
-    affinity = allowed_cpus()
-    if cpu is not None:
+    affinity = allowed_cpus() if cpu is not None else None  # (nothing of Linux's asked otherwise)
+    if affinity is not None:
         pin_process(0, {cpu})
     try:
         if priority is not None:
             set_realtime_priority(priority)
-        yield
+        try:
+            yield
+        finally:
+            if priority is not None:
+                set_normal_priority()
     finally:
-        if priority is not None:
-            set_normal_priority()
-        if cpu is not None:
+        if affinity is not None:
             pin_process(0, affinity)

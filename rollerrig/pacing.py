@@ -177,31 +177,34 @@ class Pacer:
                 pass
             self.slept -= lateness
         tolerance = LATE_TOLERANCE * self.dt
-        if lateness > tolerance:
+        late = lateness > tolerance
+        if late:
             self.overruns += 1
             cpu = time.thread_time()
             if self._replayed_start is None:
                 self._replayed_start = (now, cpu)
             replayed_wall, replayed_cpu = self._replayed_start
             replayed_arrival = replayed_wall + cpu - replayed_cpu  # had the thread kept its CPU
-            self.overruns_off_cpu += replayed_arrival - deadline <= tolerance
+            if replayed_arrival - deadline <= tolerance:
+                self.overruns_off_cpu += 1
             self._replayed_start = (max(deadline, replayed_arrival), cpu)
         self.worst_lateness = max(self.worst_lateness, lateness)
         self.ticks += 1
         self._last_wall = time.perf_counter()
-        if lateness <= tolerance:  # on time: the replay starts again from this tick's start
+        if not late:  # on time: the replay starts again from this tick's start
             self._replayed_start = (max(deadline, now), time.thread_time())
         return lateness
 
     def report(self) -> dict[str, Any]:
         """``{"pacing": "realtime", "ticks", "overruns", "overrun_share", "overruns_off_cpu",
-        "own_overrun_share", "worst_lateness_ms", "idle_share", "deferred_slices",
+        "own_overruns", "own_overrun_share", "worst_lateness_ms", "idle_share", "deferred_slices",
         "forced_slices"}``: the overruns that the thread's time off the CPU explains, and the
         share of the others (module docstring); the idle share is the fraction of the paced wall
         time spent sleeping (the head-room: 0.5 means the model needed half of real time;
         deferred work is not counted as idle); the slices of deferred work run, and those run
         without slack."""
         paced = 0.0
+        own = self.overruns - self.overruns_off_cpu
         if self._started is not None and self._last_wall is not None:
             paced = self._last_wall - self._started - self.paused
         return {
@@ -210,7 +213,8 @@ class Pacer:
             "overruns": self.overruns,
             "overrun_share": self.overruns / self.ticks if self.ticks else 0.0,
             "overruns_off_cpu": self.overruns_off_cpu,
-            "own_overrun_share": (self.overruns - self.overruns_off_cpu) / self.ticks if self.ticks else 0.0,
+            "own_overruns": own,
+            "own_overrun_share": own / self.ticks if self.ticks else 0.0,
             "worst_lateness_ms": 1e3 * self.worst_lateness,
             "idle_share": self.slept / paced if paced > 0.0 else 0.0,
             "deferred_slices": self.slices,

@@ -161,8 +161,43 @@ except PermissionError as exc:
     def no_rtprio_limit() -> None:
         resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
 
-    out = subprocess.run(command, capture_output=True, text=True, check=True, preexec_fn=no_rtprio_limit)
+    out = subprocess.run(command, capture_output=True, text=True, check=False, preexec_fn=no_rtprio_limit)
+    if out.returncode != 0 and command[0] == "setpriv":
+        pytest.skip(f"setpriv could not drop CAP_SYS_NICE here: {out.stderr.strip()[:200]}")
+    assert out.returncode == 0, out.stderr
     assert "realtime priority 10: this user may not use SCHED_FIFO (it needs root, CAP_SYS_NICE" in out.stdout
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to set the policy, then give up the right")
+def test_a_user_without_the_right_can_still_return_to_the_normal_policy() -> None:
+    """A thread at the real-time policy whose process then gives up root (as one granted the
+    policy by an rtprio limit has no CAP_SYS_NICE): the normal policy is still allowed (the kernel
+    refuses to clear SCHED_RESET_ON_FORK without the capability, so it is kept)."""
+    code = """
+import os
+from rollerrig.cpu_affinity import set_normal_priority, set_realtime_priority
+set_realtime_priority(10)
+os.setresuid(65534, 65534, 65534)
+set_normal_priority()
+print(os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK == os.SCHED_OTHER)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert out.stdout.strip() == "True", out.stderr
+
+
+def test_no_placement_asks_nothing_of_linux(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``rollerrig run`` without --realtime-cpu or --realtime-priority works where there is no
+    CPU affinity (not Linux): ``realtime(None, None, ...)`` touches nothing."""
+    monkeypatch.delattr(os, "sched_getaffinity")
+    monkeypatch.delattr(os, "sched_setaffinity")
+    with realtime(None, None, paced=False):
+        pass
+
+
+def test_a_priority_must_be_a_whole_number() -> None:
+    for priority in (True, 10.5, "10"):
+        with pytest.raises(ValueError, match="a whole number in SCHED_FIFO's range 1-99"):
+            check_realtime_priority(priority)  # type: ignore[arg-type]
 
 
 @FIFO_ALLOWED
@@ -201,19 +236,28 @@ def test_realtime_priority_needs_a_cpu_of_its_own() -> None:
 @TWO_CPUS
 @FIFO_ALLOWED
 def test_a_session_runs_its_simulation_thread_at_the_priority_while_paced_in_real_time() -> None:
+    """The simulation process's thread (its main thread: ``pid``) is at the priority while the
+    pacing is real time, at the normal policy while fast, and during a call (work without a
+    wait); a reset builds at the normal policy and returns to the priority."""
     before = os.sched_getaffinity(0)
     session = None
+
+    def simulation_policy() -> int:
+        session.call(lambda sim: None).result(30.0)  # the commands before it have run
+        return policy(session.pid)
+
     try:
         session = SimulationSession(
             smoke_2d, lambda sim: [], isolation="process", realtime_cpu=max(before), realtime_priority=10
         )
-        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO  # the default pacing
-        session.set_pacing("fast")
+        assert simulation_policy() == os.SCHED_FIFO  # the default pacing
         assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_OTHER
+        session.set_pacing("fast")
+        assert simulation_policy() == os.SCHED_OTHER
         session.set_pacing("realtime")
-        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO
-        session.reset()  # built at the normal policy, then paced again
-        assert session.call(lambda sim: policy()).result(30.0) == os.SCHED_FIFO
+        assert simulation_policy() == os.SCHED_FIFO
+        session.reset()
+        assert simulation_policy() == os.SCHED_FIFO
     finally:
         if session is not None:
             session.close()

@@ -57,7 +57,8 @@ def test_a_model_slower_than_its_period_is_late_on_its_own_account() -> None:
         _compute(1.5e-3)
     report = pacer.report()
     assert report["overruns"] == 7  # all but the anchor
-    assert report["overruns_off_cpu"] == 0 and report["own_overrun_share"] == 7 / 8
+    assert report["overruns_off_cpu"] == 0 and report["own_overruns"] == 7
+    assert report["own_overrun_share"] == 7 / 8
 
 
 def _stall_then_compute(ticks: int, cpu_seconds: float) -> Pacer:
@@ -79,7 +80,7 @@ def test_a_thread_off_the_cpu_makes_off_cpu_overruns_through_its_catch_up() -> N
     ticks is the model's from the second late tick on."""
     report = _stall_then_compute(11, 2e-4).report()
     assert report["overruns"] >= 3  # the deadlines of 1, 2, 3 ms passed in the stall
-    assert report["overruns_off_cpu"] == report["overruns"] and report["own_overrun_share"] == 0.0
+    assert report["overruns_off_cpu"] == report["overruns"] and report["own_overruns"] == 0
 
     slow = _stall_then_compute(7, 1.5e-3)
     # the first late tick is the stall's; from then on the model falls further behind on its own

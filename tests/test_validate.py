@@ -157,7 +157,8 @@ def test_check_says_how_many_late_ticks_were_off_the_cpu(short_run: Path, tmp_pa
     ticks, late, off_cpu = 2000, 7, 5
     metrics["pacing"] = {
         "pacing": "realtime", "ticks": ticks, "overruns": late, "overrun_share": late / ticks,
-        "overruns_off_cpu": off_cpu, "own_overrun_share": (late - off_cpu) / ticks,
+        "overruns_off_cpu": off_cpu, "own_overruns": late - off_cpu,
+        "own_overrun_share": (late - off_cpu) / ticks,
         "worst_lateness_ms": 3.0, "idle_share": 0.5, "deferred_slices": 0, "forced_slices": 0,
     }  # fmt: skip
     (out / "metrics.json").write_text(json.dumps(metrics))
