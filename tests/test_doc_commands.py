@@ -37,6 +37,9 @@ PROGRAM = re.compile(r"^(?:\.venv/bin/|~/rig/bin/)?rollerrig\s")
 NOT_RUN: dict[str, str] = {
     r"\[-|\[[A-Z]": "a synopsis with optional parts ([--port P], [SCENARIO]), not a command",
     r"--scheduler": "needs a running Dask scheduler (tests/test_campaign.py starts one)",
+    r"^rollerrig dashboard\b": (
+        "serves until Ctrl-C (tests/test_dashboard.py and tests/test_cpu_affinity.py start it)"
+    ),
     r"my_sweep\.toml": "an example of the user's own sweep file",
     r"^rollerrig sweep (adhesion_speed|imbalance_levels|uncertainty_montecarlo|sensitivity_(morris|sobol))\b"
     r"(?!_smoke)(?!.*--dry-run)": (
