@@ -19,11 +19,12 @@ def test_a_tick_is_held_until_its_deadline_and_not_longer_than_the_spin() -> Non
     dt = 1e-3
     pacer = Pacer(dt)
     pacer.wait(0.0)  # the anchor
-    anchor = time.perf_counter()
+    wall_0 = pacer._anchor[0]  # noqa: SLF001 - the deadlines' origin (the first wait's clock reading)
     for k in range(1, 21):
         pacer.wait(k * dt)
-        # not before the deadline (measured from after the anchor's return: a bound on the early side)
-        assert time.perf_counter() >= anchor + k * dt - 1e-4
+        # never before the deadline (measured from the test's own reading after the first wait
+        # returned, a preemption there made the bound wrong: the CI of 123e5d7 failed on it)
+        assert time.perf_counter() >= wall_0 + k * dt
     report = pacer.report()
     assert report["ticks"] == 21
     assert 0.0 < report["idle_share"] <= 1.0
