@@ -295,15 +295,13 @@ def write_results(
 
 #: The files whose presence means a folder holds a run (written first and last by a run).
 RUN_MARKERS = ("config.toml", "metrics.json")
-#: Every file a run may write into its folder (:func:`write_results`; names and glob patterns).
-RUN_FILES = (
-    "config.toml", "vehicle.toml", "rig.toml", "metrics.json", "timeseries.csv", "channels.csv",
-    "timeseries.mat", "wheel_profile.*", "roller_profile.*", "*.png",
-)  # fmt: skip
 #: What a previous run left that a new run in the same folder may not write again (a run with
 #: ``output.plots`` off, no MATLAB file, no CSV): removed by ``--overwrite`` so that nothing in the
 #: folder is from another run.
 _RUN_OUTPUTS = ("metrics.json", "timeseries.csv", "channels.csv", "timeseries.mat", "*.png")
+#: Every file a run may write into its folder (:func:`write_results`; names and glob patterns):
+#: its config files, the profile copies, and the outputs.
+RUN_FILES = ("config.toml", "vehicle.toml", "rig.toml", "wheel_profile.*", "roller_profile.*", *_RUN_OUTPUTS)
 #: The file that marks a campaign's folder (:mod:`rollerrig.campaign_store`).
 _CAMPAIGN_MARKER = "sweep.toml"
 
