@@ -136,6 +136,12 @@ class SolverConfig(StrictModel):
     of the wheelsets, the bogie and the rollers (one Python call per evaluation), ``"callbacks"``
     seven load user functions. The implicit solver always takes the callbacks: its Newton
     Jacobian would differentiate an object's user function numerically, coordinate by coordinate.
+    ``springs``: with that one force object, ``"object"`` computes the linear Cartesian
+    spring-dampers (primary, secondary, traction rod) in its compiled kernel as well, by the
+    formula of Exudyn's connector (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`), which
+    saves Exudyn's evaluation of seven connectors; ``"connectors"`` leaves them to Exudyn. The
+    rotational spring-dampers and the nonlinear bump stop are always Exudyn's connectors, and so
+    are all springs with the implicit solver or ``rig_loads = "callbacks"``.
     """
 
     kind: Literal["implicit", "explicit", "variable"] = "implicit"
@@ -152,6 +158,7 @@ class SolverConfig(StrictModel):
     max_lateral_displacement: PositiveFloat = 0.02
     max_speed: PositiveFloat = 400.0
     rig_loads: Literal["object", "callbacks"] = "object"
+    springs: Literal["object", "connectors"] = "object"
 
 
 class ImbalanceConfig(StrictModel):

@@ -170,6 +170,7 @@ def test_every_load_is_that_of_its_own_state(kind: str, step: float, rig_loads: 
     configs = [_config(kind=kind, step=step, bogie_offset_y=6e-4) for _ in range(2)]
     for cfg in configs:
         cfg.solver.rig_loads = rig_loads
+        cfg.solver.springs = "connectors"  # the object's springs: tests/test_springs.py
     reference = RigModel(configs[0])
     model = CheckedLoads(configs[1], reference)
     model.apply([0.3, -0.2], [1.0, 1.0])

@@ -17,13 +17,15 @@ Force elements (spring-dampers, explicit solvers reject joints): the primary sus
 ``CreateRigidBodySpringDamper`` for its yaw and anti-roll stiffness; the traction rod between
 bogie and carbody; an optional nonlinear lateral bump stop (``springForceUserFunction``); the rig
 restraint of the half carbody to ground (stiff in x, y, pitch and yaw). Every spring has the
-offset that makes it carry its static load.
+offset that makes it carry its static load. The linear Cartesian ones (:func:`cartesian_springs`)
+are computed by the force object instead when it carries them (``solver.springs = "object"``).
 
 Loads: the weight offset force of every vehicle body (mass-weight mismatch), and Python user
 functions for the wheel-roller contact and the motor torques (the ``loads`` object's
 callbacks, :class:`RigLoads`): with the explicit solvers one ``ObjectGenericODE2`` on the two
-wheelsets, the bogie and the two rollers whose force user function gives them all
-(``solver.rig_loads = "object"``), else seven load user functions. Step hook:
+wheelsets, the bogie and the two rollers (and the half carbody, when it carries the springs)
+whose force user function gives them all (``solver.rig_loads = "object"``), else seven load user
+functions. Step hook:
 ``loads.pre_step``.
 """
 
@@ -132,6 +134,8 @@ class ExudynRig:
     wheelset_ode2: list[int]  # first ODE2 coordinate of each wheelset node
     roller_ode2: list[int]
     bogie_ode2: int
+    carbody_ode2: int
+    object_springs: list[CartesianSpring]  # the springs the force object computes (else connectors)
 
 
 def bump_stop_force(displacement: float, gap: np.ndarray, force: np.ndarray) -> float:
@@ -139,6 +143,69 @@ def bump_stop_force(displacement: float, gap: np.ndarray, force: np.ndarray) -> 
     the carbody is ``-f``) for the bogie-carbody lateral displacement [m]: the vehicle's
     piecewise-linear table, odd in the displacement, constant beyond its last point."""
     return math.copysign(float(np.interp(abs(displacement), gap, force)), displacement)
+
+
+class CartesianSpring(NamedTuple):
+    """One linear Cartesian spring-damper between two bodies, as Exudyn's
+    ``CreateCartesianSpringDamper`` takes it (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`:
+    ``f = k (p_1 - p_0 - offset) + d (v_1 - v_0)``, the force on ``bodies[1]`` is ``-f``)."""
+
+    name: str
+    bodies: tuple[str, str]
+    local_positions: tuple[np.ndarray, np.ndarray]  # in each body's frame [m]
+    stiffness: np.ndarray  # [N/m], global x, y, z
+    damping: np.ndarray  # [N s/m]
+    offset: np.ndarray  # [m]
+
+
+def cartesian_springs(p: RigParameters, eq: Equilibrium) -> list[CartesianSpring]:
+    """The rig's linear Cartesian spring-dampers: the primary suspension per axlebox, the secondary
+    per bogie side (each with the offset that makes it carry its static load) and the traction rod
+    (if stiff), in this order."""
+    springs = []
+    for s in p.springs:
+        state = eq.springs[s.name]
+        p0, p1 = eq.positions[s.body0], eq.positions[s.body1]
+        # Exudyn: f = k (p1 - p0 - offset), force on body1 = -f; static: -f = static_force
+        springs.append(
+            CartesianSpring(
+                s.name, (s.body0, s.body1), (state.attachment - p0, state.attachment - p1),
+                np.asarray(s.stiffness, dtype=float), np.asarray(s.damping, dtype=float),
+                state.static_force / s.stiffness,
+            )
+        )  # fmt: skip
+    k_rod, c_rod = p.traction_rod
+    if k_rod > 0.0:
+        h_s = _secondary_height(eq)
+        bogie_pos, cb_pos = eq.positions["bogie"], eq.positions["half_carbody"]
+        springs.append(
+            CartesianSpring(
+                "traction_rod", ("bogie", "half_carbody"),
+                (np.array([0.0, 0.0, h_s - bogie_pos[2]]), np.array([0.0, 0.0, h_s - cb_pos[2]])),
+                np.array([k_rod, 0.0, 0.0]), np.array([c_rod, 0.0, 0.0]), np.zeros(3),
+            )
+        )  # fmt: skip
+    return springs
+
+
+def _secondary_height(eq: Equilibrium) -> float:
+    """Height [m] of the secondary suspension's attachments (the traction rod's and the secondary
+    rotational spring's)."""
+    return float(eq.springs["secondary_left"].attachment[2])
+
+
+def _create_spring(mbs: exu.MainSystem, body_index: dict[str, int], spring: CartesianSpring) -> None:
+    """``spring`` as an Exudyn connector."""
+    mbs.CreateCartesianSpringDamper(
+        name=spring.name,
+        itemNumbers=[body_index[b] for b in spring.bodies],
+        localPosition0=spring.local_positions[0].tolist(),
+        localPosition1=spring.local_positions[1].tolist(),
+        stiffness=spring.stiffness.tolist(),
+        damping=spring.damping.tolist(),
+        offset=spring.offset.tolist(),
+        show=False,
+    )
 
 
 def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, loads: RigLoads) -> ExudynRig:
@@ -208,45 +275,28 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         roller_marker.append(mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=0)))
 
     # suspensions -----------------------------------------------------------------------------
-    for s in p.springs:
-        state = eq.springs[s.name]
-        p0, p1 = eq.positions[s.body0], eq.positions[s.body1]
-        # Exudyn: f = k (p1 - p0 - offset), force on body1 = -f; static: -f = static_force
-        mbs.CreateCartesianSpringDamper(
-            name=s.name,
-            itemNumbers=[body_index[s.body0], body_index[s.body1]],
-            localPosition0=(state.attachment - p0).tolist(),
-            localPosition1=(state.attachment - p1).tolist(),
-            stiffness=s.stiffness.tolist(),
-            damping=s.damping.tolist(),
-            offset=(state.static_force / s.stiffness).tolist(),
-            show=False,
-        )
+    force_object = loads.force_function()
+    springs = cartesian_springs(p, eq)
+    in_object = force_object is not None and config.solver.springs == "object"
+    connectors = [] if in_object else springs  # Exudyn sums its connectors in creation order:
+    for spring in connectors:  # the suspension, the secondary rotational spring, the traction rod
+        if spring.name != "traction_rod":
+            _create_spring(mbs, body_index, spring)
     bogie, carbody = [body_index["bogie"], body_index["half_carbody"]]
     bogie_pos, cb_pos = eq.positions["bogie"], eq.positions["half_carbody"]
-    h_s = eq.springs["secondary_left"].attachment[2]
-    at_secondary = {
-        "localPosition0": [0.0, 0.0, h_s - bogie_pos[2]],
-        "localPosition1": [0.0, 0.0, h_s - cb_pos[2]],
-    }
+    h_s = _secondary_height(eq)
     if np.any(p.secondary_rotational_stiffness):
         mbs.CreateRigidBodySpringDamper(
             name="secondary_rotational",
             itemNumbers=[bogie, carbody],
             stiffness=p.secondary_rotational_stiffness,
             show=False,
-            **at_secondary,
+            localPosition0=[0.0, 0.0, h_s - bogie_pos[2]],
+            localPosition1=[0.0, 0.0, h_s - cb_pos[2]],
         )
-    k_rod, c_rod = p.traction_rod
-    if k_rod > 0.0:
-        mbs.CreateCartesianSpringDamper(
-            name="traction_rod",
-            itemNumbers=[bogie, carbody],
-            stiffness=[k_rod, 0.0, 0.0],
-            damping=[c_rod, 0.0, 0.0],
-            show=False,
-            **at_secondary,
-        )
+    for spring in connectors:
+        if spring.name == "traction_rod":
+            _create_spring(mbs, body_index, spring)
     if p.bump_stop is not None:
         gap, force, height = p.bump_stop
         h_stop = height - eq.sink
@@ -277,9 +327,9 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
 
     # loads: contact, motor torques (as one force object, or seven loads created, and so
     # evaluated, in this order) -----------------------------------------------------------------
-    force_object = loads.force_function()
     if force_object is not None:
         nodes = [*(node_index[n] for n in WHEELSET_NAMES), node_index["bogie"], *roller_node]
+        nodes += [node_index["half_carbody"]] if in_object else []
         mbs.AddObject(ObjectGenericODE2(nodeNumbers=nodes, forceUserFunction=force_object))
     else:
         f = loads.load_functions()
@@ -300,6 +350,8 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         wheelset_ode2=[mbs.GetNodeODE2Index(node_index[n]) for n in WHEELSET_NAMES],
         roller_ode2=[mbs.GetNodeODE2Index(n) for n in roller_node],
         bogie_ode2=mbs.GetNodeODE2Index(node_index["bogie"]),
+        carbody_ode2=mbs.GetNodeODE2Index(node_index["half_carbody"]),
+        object_springs=springs if in_object else [],
     )
 
 

@@ -1,8 +1,10 @@
-"""The rig's one force object: the contact and motor loads as the generalized forces of one
-``ObjectGenericODE2`` (``solver.rig_loads = "object"``, explicit solvers; issue 21, lever 2).
+"""The rig's one force object: the contact and motor loads, and the linear spring-dampers
+(``solver.springs = "object"``), as the generalized forces of one ``ObjectGenericODE2``
+(``solver.rig_loads = "object"``, explicit solvers; issue 21, lever 2).
 
 Seven load user functions cost Exudyn seven Python calls per evaluation of the state; one
-``ObjectGenericODE2`` on the front and rear wheelset, the bogie and the two rollers costs one.
+``ObjectGenericODE2`` on the front and rear wheelset, the bogie and the two rollers (and, with
+the springs, the half carbody) costs one, and the springs in it save Exudyn's connectors.
 :class:`ForceObject` is its force user function: it has the model evaluate every load of the
 configuration Exudyn evaluates (the compiled :func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`)
 and returns them as generalized forces (:func:`rollerrig.rig_model.exudyn_rig.kernel.generalized_forces`:
@@ -17,6 +19,10 @@ import exudyn.solver
 import numpy as np
 
 from rollerrig.rig_model.exudyn_rig import kernel as rig_kernel
+from rollerrig.rig_model.exudyn_rig import spring_kernel
+from rollerrig.rig_model.exudyn_rig.builder import ExudynRig
+from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium
+from rollerrig.rig_model.exudyn_rig.parameters import WHEELSET_NAMES
 from rollerrig.rig_model.kernel_cache import entry_point
 
 #: Exudyn's own threshold of its check for memory allocations during a solve
@@ -32,26 +38,45 @@ class ForceObject:
 
     ``evaluate_loads()`` evaluates every load of the configuration Exudyn evaluates now into
     ``loads`` (layout of :mod:`rollerrig.rig_model.exudyn_rig.kernel`), the wheelset rotations
-    into ``rotation``, and returns the system's ODE2 coordinates. :meth:`bind` gives the bogie's
-    first ODE2 coordinate once the system is built and compiles (or loads) the kernel.
+    into ``rotation``, and returns the system's ODE2 coordinates and velocities. :meth:`bind` gives
+    the bodies' coordinates and the springs the object carries once the system is built, and
+    compiles (or loads) the kernel.
     """
 
     def __init__(
-        self, evaluate_loads: Callable[[], np.ndarray], loads: np.ndarray, rotation: np.ndarray
+        self,
+        evaluate_loads: Callable[[], tuple[np.ndarray, np.ndarray]],
+        loads: np.ndarray,
+        rotation: np.ndarray,
     ) -> None:
         self._evaluate_loads, self._loads, self._rotation = evaluate_loads, loads, rotation
         self._generalized = np.zeros(rig_kernel.N_GENERALIZED)
-        self._bogie_rotation = np.zeros((3, 3))
-        self._bogie_index = -1
+        self._rotations = np.zeros((4, 3, 3))
+        self._nodes = np.full(4, -1, dtype=np.int64)
+        self._reference = np.zeros((4, 3))
+        self._springs = np.zeros((0, spring_kernel.N_SPRING_COLS))
         self._generalize = rig_kernel.generalized_forces
 
-    def bind(self, bogie_index: int, q: np.ndarray) -> None:
-        """The bogie node's first ODE2 coordinate; one call with the coordinates ``q`` now (numba
-        loads or compiles the kernel here, not in the first HIL period), then none through numba's
-        type dispatch."""
-        self._bogie_index = bogie_index
-        self._generalize(q, bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized)
+    def bind(
+        self, nodes: np.ndarray, reference: np.ndarray, springs: np.ndarray, q: np.ndarray, v: np.ndarray
+    ) -> None:
+        """The first ODE2 coordinate of the front and rear wheelset, the bogie and the half carbody
+        (int64; the carbody's is read only with springs), their reference positions (4, 3) [m],
+        the spring table the object computes (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`;
+        no rows: none); one call with the state ``q``, ``v`` now (numba loads or compiles the kernel
+        here, not in the first HIL period), then none through numba's type dispatch."""
+        self._nodes[:], self._reference[:] = nodes, reference
+        self._springs = np.ascontiguousarray(springs, dtype=float)
+        size = rig_kernel.N_GENERALIZED_SPRINGS if self._springs.shape[0] else rig_kernel.N_GENERALIZED
+        self._generalized = np.zeros(size)
+        self._call(q, v)
         self._generalize = entry_point(rig_kernel.generalized_forces)
+
+    def _call(self, q: np.ndarray, v: np.ndarray) -> None:
+        self._generalize(
+            q, v, self._nodes, self._reference, self._rotation, self._loads, self._springs, self._rotations,
+            self._generalized,
+        )  # fmt: skip
 
     @staticmethod
     def expect_allocations(steps: int) -> None:
@@ -67,8 +92,25 @@ class ForceObject:
     def __call__(self, mbs: object, t: float, item: int, q: list, q_t: list) -> np.ndarray:
         """Exudyn's call: its arguments (Python lists of the object's coordinates) are not used,
         the model reads the state as numpy arrays once."""
-        q_all = self._evaluate_loads()
-        self._generalize(
-            q_all, self._bogie_index, self._rotation, self._loads, self._bogie_rotation, self._generalized
-        )
+        self._call(*self._evaluate_loads())
         return self._generalized
+
+
+def object_bodies(system: ExudynRig, equilibrium: Equilibrium) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What :meth:`ForceObject.bind` needs of the built ``system``: the first ODE2 coordinate of
+    each body slot of :mod:`rollerrig.rig_model.exudyn_rig.spring_kernel` (front and rear wheelset,
+    bogie, half carbody), their reference positions (``equilibrium``'s) and the table of the
+    springs the object computes (:attr:`rollerrig.rig_model.exudyn_rig.builder.ExudynRig.object_springs`)."""
+    names = (*WHEELSET_NAMES, "bogie", "half_carbody")
+    slot = {name: i for i, name in enumerate(names)}
+    nodes = np.array([*system.wheelset_ode2, system.bogie_ode2, system.carbody_ode2], dtype=np.int64)
+    reference = np.array([equilibrium.positions[n] for n in names], dtype=float)
+    k = spring_kernel
+    table = np.zeros((len(system.object_springs), k.N_SPRING_COLS))
+    for row, spring in zip(table, system.object_springs, strict=True):
+        row[k.COL_SLOT0], row[k.COL_SLOT1] = (slot[b] for b in spring.bodies)
+        row[k.COL_POINT0 : k.COL_POINT0 + 3], row[k.COL_POINT1 : k.COL_POINT1 + 3] = spring.local_positions
+        row[k.COL_STIFFNESS : k.COL_STIFFNESS + 3] = spring.stiffness
+        row[k.COL_DAMPING : k.COL_DAMPING + 3] = spring.damping
+        row[k.COL_OFFSET : k.COL_OFFSET + 3] = spring.offset
+    return nodes, reference, table

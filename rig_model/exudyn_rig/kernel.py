@@ -45,11 +45,14 @@ from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.contact.kernels import out_of_round as out_of_round_kernel
 from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
+from rollerrig.rig_model.exudyn_rig import spring_kernel
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
 N_LOADS = 17
-#: Generalized forces of the one force object (:func:`generalized_forces`): 3 nodes x 6 + 2 rollers.
+#: Generalized forces of the one force object (:func:`generalized_forces`): 3 nodes x 6 + 2 rollers,
+#: and with the springs in it the half carbody's 6 after them.
 N_GENERALIZED = 20
+N_GENERALIZED_SPRINGS = 26
 LOAD_FORCE = (0, 6)  # offsets of the wheelset forces
 LOAD_TORQUE = (3, 9)  # offsets of the wheelset torques
 LOAD_BOGIE = 12
@@ -164,31 +167,43 @@ def rig_evaluate(
 
 @njit(cache=True, error_model="numpy")
 def generalized_forces(
-    q: np.ndarray,
-    bogie_index: int,
-    rotation: np.ndarray,
-    loads: np.ndarray,
-    scratch: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """The loads of :func:`rig_evaluate` as the generalized forces ``out`` (:data:`N_GENERALIZED`)
-    of the rig's one force object (``ObjectGenericODE2`` on the nodes front wheelset, rear
-    wheelset, bogie: displacement and rotation vector each; front roller, rear roller: their
-    angle). A rotation-vector (Lie group) node takes the torque in its body frame, ``A^T tau``,
-    with ``A`` from its rotation vector (the wheelsets': ``rotation``; the bogie's from ``q`` at
-    ``bogie_index``, into ``scratch`` (3, 3)); the forces and the roller loads as they are."""
+    q: np.ndarray, v: np.ndarray, nodes: np.ndarray, reference: np.ndarray, rotation: np.ndarray,
+    loads: np.ndarray, springs: np.ndarray, rotations: np.ndarray, out: np.ndarray,
+) -> None:  # fmt: skip
+    """The loads of :func:`rig_evaluate` and the spring-dampers of the table ``springs``
+    (:func:`rollerrig.rig_model.exudyn_rig.spring_kernel.add_spring_forces`; no rows: none) as the
+    generalized forces ``out`` of the rig's one force object (``ObjectGenericODE2`` on the nodes
+    front wheelset, rear wheelset, bogie: displacement and rotation vector each; front roller, rear
+    roller: their angle; with springs also the half carbody: :data:`N_GENERALIZED_SPRINGS` values,
+    else :data:`N_GENERALIZED`). A rotation-vector (Lie group) node takes the torque in its body
+    frame, ``A^T tau``, with ``A`` from its rotation vector (the wheelsets': ``rotation``; the
+    bogie's and the carbody's from ``q``, into the scratch ``rotations`` (4, 3, 3)); the forces and
+    the roller loads as they are. ``nodes`` (4,) int64: the first ODE2 coordinate of the front and
+    rear wheelset, the bogie and the carbody (-1 without springs); ``reference`` (4, 3): their
+    reference positions [m]."""
+    bogie = nodes[2]
+    scratch = rotations[2]
     for i in range(2):
         f, t = LOAD_FORCE[i], LOAD_TORQUE[i]
         r = rotation[i]
         for j in range(3):
             out[6 * i + j] = loads[f + j]
             out[6 * i + 3 + j] = r[0, j] * loads[t] + r[1, j] * loads[t + 1] + r[2, j] * loads[t + 2]
-    rotation_from_vector(q[bogie_index + 3], q[bogie_index + 4], q[bogie_index + 5], scratch)
+    rotation_from_vector(q[bogie + 3], q[bogie + 4], q[bogie + 5], scratch)
     b = LOAD_BOGIE
     for j in range(3):
         out[12 + j] = 0.0
         out[15 + j] = scratch[0, j] * loads[b] + scratch[1, j] * loads[b + 1] + scratch[2, j] * loads[b + 2]
     out[18], out[19] = loads[LOAD_ROLLER[0]], loads[LOAD_ROLLER[1]]
+    if springs.shape[0] == 0:
+        return
+    carbody = nodes[3]
+    rotation_from_vector(q[carbody + 3], q[carbody + 4], q[carbody + 5], rotations[3])
+    rotations[0, :, :] = rotation[0]
+    rotations[1, :, :] = rotation[1]
+    for j in range(20, N_GENERALIZED_SPRINGS):
+        out[j] = 0.0
+    spring_kernel.add_spring_forces(q, v, nodes, reference, rotations, springs, out)
 
 
 # rig_evaluate carries compiled code of the contact kernels (and the profile constants they use) in
@@ -203,5 +218,6 @@ kernel_cache.flush_stale(
         profiles.__file__,
         out_of_round_kernel.__file__,
         out_of_round.__file__,
+        spring_kernel.__file__,
     ],  # fmt: skip
 )

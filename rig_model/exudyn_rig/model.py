@@ -57,7 +57,7 @@ from rollerrig.rig_model.exudyn_rig.builder import (
     view_load_functions,
 )
 from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
-from rollerrig.rig_model.exudyn_rig.force_object import ForceObject
+from rollerrig.rig_model.exudyn_rig.force_object import ForceObject, object_bodies
 from rollerrig.rig_model.exudyn_rig.parameters import (
     WHEELSET_NAMES,
     RigParameters,
@@ -152,7 +152,7 @@ class RigModel(RigViews):
         # not by the first HIL period; from then on they are called without type dispatch
         self._evaluate_current()
         if self._force_object is not None:
-            self._force_object.bind(self.system.bogie_ode2, self._current()[0])
+            self._force_object.bind(*object_bodies(self.system, self.equilibrium), *self._current())
         self._kernel = entry_point(rig_kernel.rig_evaluate)
         self.contact.calls, self.contact.seconds = 0, 0.0  # contact_share counts from here
 
@@ -290,19 +290,19 @@ class RigModel(RigViews):
         an explicit solver, :mod:`.force_object`), else None (the seven load functions)."""
         return self._force_object
 
-    def _evaluate_loads(self) -> np.ndarray:
+    def _evaluate_loads(self) -> tuple[np.ndarray, np.ndarray]:
         """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`);
-        returns its ODE2 coordinates."""
+        returns its ODE2 coordinates and velocities."""
         q, v = self._current()
         if not self._fused_loads:  # loads evaluated one by one (numerical load Jacobians)
             last = self._last_state
             if last is not None and np.array_equal(q, last[0]) and np.array_equal(v, last[1]):
-                return q
+                return q, v
             self._last_state = (q.copy(), v.copy())
         self._evaluate(q, v, compute_contact=not self._reuse_contact)
         self._reuse_contact = False
         self._outputs_of = None
-        return q
+        return q, v
 
     def _fail(self, cause: str) -> None:
         if self._failure is None:
