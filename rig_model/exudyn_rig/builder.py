@@ -17,8 +17,9 @@ Force elements (spring-dampers, explicit solvers reject joints): the primary sus
 ``CreateRigidBodySpringDamper`` for its yaw and anti-roll stiffness; the traction rod between
 bogie and carbody; an optional nonlinear lateral bump stop (``springForceUserFunction``); the rig
 restraint of the half carbody to ground (stiff in x, y, pitch and yaw). Every spring has the
-offset that makes it carry its static load. The linear Cartesian ones (:func:`cartesian_springs`)
-are computed by the force object instead when it carries them (``solver.springs = "object"``).
+offset that makes it carry its static load. The linear ones (:func:`cartesian_springs`,
+:func:`rigid_springs`; all but the bump stop) are computed by the force object instead when it
+carries them (``solver.springs = "object"``).
 
 Loads: the weight offset force of every vehicle body (mass-weight mismatch), and Python user
 functions for the wheel-roller contact and the motor torques (the ``loads`` object's
@@ -136,6 +137,7 @@ class ExudynRig:
     bogie_ode2: int
     carbody_ode2: int
     object_springs: list[CartesianSpring]  # the springs the force object computes (else connectors)
+    object_rigid_springs: list[RigidSpring]
 
 
 def bump_stop_force(displacement: float, gap: np.ndarray, force: np.ndarray) -> float:
@@ -192,6 +194,58 @@ def _secondary_height(eq: Equilibrium) -> float:
     """Height [m] of the secondary suspension's attachments (the traction rod's and the secondary
     rotational spring's)."""
     return float(eq.springs["secondary_left"].attachment[2])
+
+
+class RigidSpring(NamedTuple):
+    """One rigid-body spring-damper, as Exudyn's ``CreateRigidBodySpringDamper`` takes it (its
+    intrinsic formulation, :mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`); ``bodies[0]`` may
+    be ``"ground"`` (its point then global)."""
+
+    name: str
+    bodies: tuple[str, str]
+    local_positions: tuple[np.ndarray, np.ndarray]  # in each body's frame [m]
+    stiffness: np.ndarray  # (6, 6) [N/m, N m/rad], mid frame
+    damping: np.ndarray  # (6, 6)
+    offset: np.ndarray  # (6,)
+
+
+def rigid_springs(p: RigParameters, eq: Equilibrium) -> list[RigidSpring]:
+    """The rig's rigid-body spring-dampers: the secondary suspension's yaw and anti-roll
+    stiffness (if any) and the rig's restraint of the half carbody to ground, in this order."""
+    bogie_pos, cb_pos = eq.positions["bogie"], eq.positions["half_carbody"]
+    h_s = _secondary_height(eq)
+    springs = []
+    if np.any(p.secondary_rotational_stiffness):
+        springs.append(
+            RigidSpring(
+                "secondary_rotational", ("bogie", "half_carbody"),
+                (np.array([0.0, 0.0, h_s - bogie_pos[2]]), np.array([0.0, 0.0, h_s - cb_pos[2]])),
+                np.asarray(p.secondary_rotational_stiffness, dtype=float), np.zeros((6, 6)), np.zeros(6),
+            )
+        )  # fmt: skip
+    kr, cr = p.restraint
+    springs.append(
+        RigidSpring(
+            "rig_restraint", ("ground", "half_carbody"), (np.asarray(cb_pos, dtype=float), np.zeros(3)),
+            np.asarray(kr, dtype=float), np.asarray(cr, dtype=float), np.zeros(6),
+        )
+    )  # fmt: skip
+    return springs
+
+
+def _create_rigid_spring(
+    mbs: exu.MainSystem, body_index: dict[str, int], ground: int, spring: RigidSpring
+) -> None:
+    """``spring`` as an Exudyn connector."""
+    mbs.CreateRigidBodySpringDamper(
+        name=spring.name,
+        itemNumbers=[ground if b == "ground" else body_index[b] for b in spring.bodies],
+        localPosition0=spring.local_positions[0].tolist(),
+        localPosition1=spring.local_positions[1].tolist(),
+        stiffness=spring.stiffness,
+        damping=spring.damping,
+        show=False,
+    )
 
 
 def _create_spring(mbs: exu.MainSystem, body_index: dict[str, int], spring: CartesianSpring) -> None:
@@ -278,35 +332,28 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
     force_object = loads.force_function()
     springs = cartesian_springs(p, eq)
     in_object = force_object is not None and config.solver.springs == "object"
-    connectors = [] if in_object else springs  # Exudyn sums its connectors in creation order:
-    for spring in connectors:  # the suspension, the secondary rotational spring, the traction rod
+    connectors = [] if in_object else springs  # Exudyn sums its connectors in creation order: the
+    for spring in connectors:  # suspension, the secondary rotational spring, traction rod, restraint
         if spring.name != "traction_rod":
             _create_spring(mbs, body_index, spring)
-    bogie, carbody = [body_index["bogie"], body_index["half_carbody"]]
-    bogie_pos, cb_pos = eq.positions["bogie"], eq.positions["half_carbody"]
-    h_s = _secondary_height(eq)
-    if np.any(p.secondary_rotational_stiffness):
-        mbs.CreateRigidBodySpringDamper(
-            name="secondary_rotational",
-            itemNumbers=[bogie, carbody],
-            stiffness=p.secondary_rotational_stiffness,
-            show=False,
-            localPosition0=[0.0, 0.0, h_s - bogie_pos[2]],
-            localPosition1=[0.0, 0.0, h_s - cb_pos[2]],
-        )
+    rigid = [] if in_object else rigid_springs(p, eq)
+    for spring in rigid:
+        if spring.name == "secondary_rotational":
+            _create_rigid_spring(mbs, body_index, ground, spring)
     for spring in connectors:
         if spring.name == "traction_rod":
             _create_spring(mbs, body_index, spring)
     if p.bump_stop is not None:
         gap, force, height = p.bump_stop
         h_stop = height - eq.sink
+        bogie_pos, cb_pos = eq.positions["bogie"], eq.positions["half_carbody"]
 
         def bump_stop(mbs, t, item, u, v, k, d, off) -> list[float]:
             return [0.0, bump_stop_force(u[1], gap, force), 0.0]
 
         mbs.CreateCartesianSpringDamper(
             name="bump_stop",
-            itemNumbers=[bogie, carbody],
+            itemNumbers=[body_index["bogie"], body_index["half_carbody"]],
             localPosition0=[0.0, 0.0, h_stop - bogie_pos[2]],
             localPosition1=[0.0, 0.0, h_stop - cb_pos[2]],
             springForceUserFunction=bump_stop,
@@ -314,16 +361,9 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         )
 
     # rig restraint of the half carbody ------------------------------------------------------
-    kr, cr = p.restraint
-    mbs.CreateRigidBodySpringDamper(
-        name="rig_restraint",
-        itemNumbers=[ground, carbody],
-        localPosition0=cb_pos.tolist(),
-        localPosition1=[0.0, 0.0, 0.0],
-        stiffness=kr,
-        damping=cr,
-        show=False,
-    )
+    for spring in rigid:
+        if spring.name == "rig_restraint":
+            _create_rigid_spring(mbs, body_index, ground, spring)
 
     # loads: contact, motor torques (as one force object, or seven loads created, and so
     # evaluated, in this order) -----------------------------------------------------------------
@@ -336,7 +376,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         for i, name in enumerate(WHEELSET_NAMES):
             mbs.CreateForce(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_force[i])
             mbs.CreateTorque(itemNumber=body_index[name], loadVectorUserFunction=f.wheelset_torque[i])
-        mbs.CreateTorque(itemNumber=bogie, loadVectorUserFunction=f.bogie_torque)
+        mbs.CreateTorque(itemNumber=body_index["bogie"], loadVectorUserFunction=f.bogie_torque)
         for j in range(2):
             mbs.AddLoad(LoadCoordinate(markerNumber=roller_marker[j], loadUserFunction=f.roller_load[j]))
     mbs.SetPreStepUserFunction(loads.pre_step)
@@ -352,6 +392,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         bogie_ode2=mbs.GetNodeODE2Index(node_index["bogie"]),
         carbody_ode2=mbs.GetNodeODE2Index(node_index["half_carbody"]),
         object_springs=springs if in_object else [],
+        object_rigid_springs=rigid_springs(p, eq) if in_object else [],
     )
 
 

@@ -54,20 +54,25 @@ class ForceObject:
         self._rotations = np.zeros((4, 3, 3))
         self._nodes = np.full(4, -1, dtype=np.int64)
         self._reference = np.zeros((4, 3))
-        self._springs = np.zeros((0, spring_kernel.N_SPRING_COLS))
+        self._springs = _spring_tables(
+            np.zeros((0, spring_kernel.N_SPRING_COLS)), np.zeros((0, spring_kernel.N_RIGID_COLS))
+        )
         self._generalize = rig_kernel.generalized_forces
 
     def bind(
-        self, nodes: np.ndarray, reference: np.ndarray, springs: np.ndarray, q: np.ndarray, v: np.ndarray
-    ) -> None:
+        self, nodes: np.ndarray, reference: np.ndarray, cartesian: np.ndarray, rigid: np.ndarray,
+        q: np.ndarray, v: np.ndarray,
+    ) -> None:  # fmt: skip
         """The first ODE2 coordinate of the front and rear wheelset, the bogie and the half carbody
         (int64; the carbody's is read only with springs), their reference positions (4, 3) [m],
-        the spring table the object computes (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`;
-        no rows: none); one call with the state ``q``, ``v`` now (numba loads or compiles the kernel
-        here, not in the first HIL period), then none through numba's type dispatch."""
+        the Cartesian and rigid-body spring tables the object computes
+        (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; no rows: none); one call with the
+        state ``q``, ``v`` now (numba loads or compiles the kernel here, not in the first HIL
+        period), then none through numba's type dispatch."""
         self._nodes[:], self._reference[:] = nodes, reference
-        self._springs = np.ascontiguousarray(springs, dtype=float)
-        size = rig_kernel.N_GENERALIZED_SPRINGS if self._springs.shape[0] else rig_kernel.N_GENERALIZED
+        self._springs = _spring_tables(cartesian, rigid)
+        with_springs = cartesian.shape[0] + rigid.shape[0] > 0
+        size = rig_kernel.N_GENERALIZED_SPRINGS if with_springs else rig_kernel.N_GENERALIZED
         self._generalized = np.zeros(size)
         self._call(q, v)
         self._generalize = entry_point(rig_kernel.generalized_forces)
@@ -96,21 +101,41 @@ class ForceObject:
         return self._generalized
 
 
-def object_bodies(system: ExudynRig, equilibrium: Equilibrium) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spring_tables(cartesian: np.ndarray, rigid: np.ndarray) -> tuple:
+    """The ``springs`` argument of :func:`rollerrig.rig_model.exudyn_rig.kernel.generalized_forces`:
+    both tables and the rigid-body springs' scratch."""
+    return (
+        np.ascontiguousarray(cartesian, dtype=float), np.ascontiguousarray(rigid, dtype=float),
+        np.zeros((5, 3, 3)), np.zeros((5, 9)),
+    )  # fmt: skip
+
+
+def object_bodies(
+    system: ExudynRig, equilibrium: Equilibrium
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """What :meth:`ForceObject.bind` needs of the built ``system``: the first ODE2 coordinate of
     each body slot of :mod:`rollerrig.rig_model.exudyn_rig.spring_kernel` (front and rear wheelset,
-    bogie, half carbody), their reference positions (``equilibrium``'s) and the table of the
-    springs the object computes (:attr:`rollerrig.rig_model.exudyn_rig.builder.ExudynRig.object_springs`)."""
+    bogie, half carbody), their reference positions (``equilibrium``'s) and the tables of the
+    springs the object computes (:attr:`rollerrig.rig_model.exudyn_rig.builder.ExudynRig.object_springs`,
+    ``object_rigid_springs``)."""
+    k = spring_kernel
     names = (*WHEELSET_NAMES, "bogie", "half_carbody")
-    slot = {name: i for i, name in enumerate(names)}
+    slot = {name: i for i, name in enumerate(names)} | {"ground": k.SLOT_GROUND}
     nodes = np.array([*system.wheelset_ode2, system.bogie_ode2, system.carbody_ode2], dtype=np.int64)
     reference = np.array([equilibrium.positions[n] for n in names], dtype=float)
-    k = spring_kernel
-    table = np.zeros((len(system.object_springs), k.N_SPRING_COLS))
-    for row, spring in zip(table, system.object_springs, strict=True):
+    cartesian = np.zeros((len(system.object_springs), k.N_SPRING_COLS))
+    for row, spring in zip(cartesian, system.object_springs, strict=True):
         row[k.COL_SLOT0], row[k.COL_SLOT1] = (slot[b] for b in spring.bodies)
         row[k.COL_POINT0 : k.COL_POINT0 + 3], row[k.COL_POINT1 : k.COL_POINT1 + 3] = spring.local_positions
         row[k.COL_STIFFNESS : k.COL_STIFFNESS + 3] = spring.stiffness
         row[k.COL_DAMPING : k.COL_DAMPING + 3] = spring.damping
         row[k.COL_OFFSET : k.COL_OFFSET + 3] = spring.offset
-    return nodes, reference, table
+    rigid = np.zeros((len(system.object_rigid_springs), k.N_RIGID_COLS))
+    for row, spring in zip(rigid, system.object_rigid_springs, strict=True):
+        row[k.COL_R_SLOT0], row[k.COL_R_SLOT1] = (slot[b] for b in spring.bodies)
+        row[k.COL_R_POINT0 : k.COL_R_POINT0 + 3] = spring.local_positions[0]
+        row[k.COL_R_POINT1 : k.COL_R_POINT1 + 3] = spring.local_positions[1]
+        row[k.COL_R_STIFFNESS : k.COL_R_STIFFNESS + 36] = spring.stiffness.ravel()
+        row[k.COL_R_DAMPING : k.COL_R_DAMPING + 36] = spring.damping.ravel()
+        row[k.COL_R_OFFSET : k.COL_R_OFFSET + 6] = spring.offset
+    return nodes, reference, cartesian, rigid

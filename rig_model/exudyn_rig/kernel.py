@@ -45,7 +45,8 @@ from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.contact.kernels import out_of_round as out_of_round_kernel
 from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
-from rollerrig.rig_model.exudyn_rig import spring_kernel
+from rollerrig.rig_model.exudyn_rig import rotation_kernel, spring_kernel
+from rollerrig.rig_model.exudyn_rig.rotation_kernel import rotation_from_vector
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
 N_LOADS = 17
@@ -70,27 +71,6 @@ N_STATE_COLS = 14
 #: Values of ``rig`` before the per-roller unbalances.
 RIG_INERTIA, RIG_GRAVITY, RIG_WEIGHT = 6, 7, 8
 RIG_UNBALANCE = 9
-
-
-@njit(cache=True, error_model="numpy")
-def rotation_from_vector(x: float, y: float, z: float, out: np.ndarray) -> None:
-    """Rotation matrix of the rotation vector ``(x, y, z)`` (Rodrigues) into ``out`` (3, 3)."""
-    angle = math.sqrt(x * x + y * y + z * z)
-    if angle < 1e-8:
-        a, b = 1.0, 0.5
-    else:
-        a, b = math.sin(angle) / angle, (1.0 - math.cos(angle)) / (angle * angle)
-    # I + a K + b K^2 with K the cross-product matrix of (x, y, z)
-    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
-    out[0, 0] = 1.0 - b * (yy + zz)
-    out[0, 1] = -a * z + b * xy
-    out[0, 2] = a * y + b * xz
-    out[1, 0] = a * z + b * xy
-    out[1, 1] = 1.0 - b * (xx + zz)
-    out[1, 2] = -a * x + b * yz
-    out[2, 0] = -a * y + b * xz
-    out[2, 1] = a * x + b * yz
-    out[2, 2] = 1.0 - b * (xx + yy)
 
 
 @njit(cache=True, error_model="numpy")
@@ -168,19 +148,20 @@ def rig_evaluate(
 @njit(cache=True, error_model="numpy")
 def generalized_forces(
     q: np.ndarray, v: np.ndarray, nodes: np.ndarray, reference: np.ndarray, rotation: np.ndarray,
-    loads: np.ndarray, springs: np.ndarray, rotations: np.ndarray, out: np.ndarray,
+    loads: np.ndarray, springs: tuple, rotations: np.ndarray, out: np.ndarray,
 ) -> None:  # fmt: skip
-    """The loads of :func:`rig_evaluate` and the spring-dampers of the table ``springs``
-    (:func:`rollerrig.rig_model.exudyn_rig.spring_kernel.add_spring_forces`; no rows: none) as the
-    generalized forces ``out`` of the rig's one force object (``ObjectGenericODE2`` on the nodes
-    front wheelset, rear wheelset, bogie: displacement and rotation vector each; front roller, rear
+    """The loads of :func:`rig_evaluate` and the spring-dampers of ``springs`` as the generalized
+    forces ``out`` of the rig's one force object (``ObjectGenericODE2`` on the nodes front
+    wheelset, rear wheelset, bogie: displacement and rotation vector each; front roller, rear
     roller: their angle; with springs also the half carbody: :data:`N_GENERALIZED_SPRINGS` values,
     else :data:`N_GENERALIZED`). A rotation-vector (Lie group) node takes the torque in its body
     frame, ``A^T tau``, with ``A`` from its rotation vector (the wheelsets': ``rotation``; the
     bogie's and the carbody's from ``q``, into the scratch ``rotations`` (4, 3, 3)); the forces and
     the roller loads as they are. ``nodes`` (4,) int64: the first ODE2 coordinate of the front and
-    rear wheelset, the bogie and the carbody (-1 without springs); ``reference`` (4, 3): their
-    reference positions [m]."""
+    rear wheelset, the bogie and the carbody; ``reference`` (4, 3): their reference positions [m];
+    ``springs``: the Cartesian and the rigid-body spring tables and the latter's scratch
+    (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; tables without rows: no springs)."""
+    cartesian, rigid, frames, vectors = springs
     bogie = nodes[2]
     scratch = rotations[2]
     for i in range(2):
@@ -195,7 +176,7 @@ def generalized_forces(
         out[12 + j] = 0.0
         out[15 + j] = scratch[0, j] * loads[b] + scratch[1, j] * loads[b + 1] + scratch[2, j] * loads[b + 2]
     out[18], out[19] = loads[LOAD_ROLLER[0]], loads[LOAD_ROLLER[1]]
-    if springs.shape[0] == 0:
+    if cartesian.shape[0] + rigid.shape[0] == 0:
         return
     carbody = nodes[3]
     rotation_from_vector(q[carbody + 3], q[carbody + 4], q[carbody + 5], rotations[3])
@@ -203,7 +184,8 @@ def generalized_forces(
     rotations[1, :, :] = rotation[1]
     for j in range(20, N_GENERALIZED_SPRINGS):
         out[j] = 0.0
-    spring_kernel.add_spring_forces(q, v, nodes, reference, rotations, springs, out)
+    spring_kernel.add_spring_forces(q, v, nodes, reference, rotations, cartesian, out)
+    spring_kernel.add_rigid_spring_forces(q, v, nodes, reference, rotations, rigid, frames, vectors, out)
 
 
 # rig_evaluate carries compiled code of the contact kernels (and the profile constants they use) in
@@ -219,5 +201,6 @@ kernel_cache.flush_stale(
         out_of_round_kernel.__file__,
         out_of_round.__file__,
         spring_kernel.__file__,
+        rotation_kernel.__file__,
     ],  # fmt: skip
 )
