@@ -136,7 +136,8 @@ class ExudynRig:
     roller_ode2: list[int]
     bogie_ode2: int
     carbody_ode2: int
-    object_springs: list[CartesianSpring]  # the springs the force object computes (else connectors)
+    springs_in_object: bool  # the force object computes the linear springs (and holds the carbody)
+    object_springs: list[CartesianSpring]  # those springs (else Exudyn's connectors)
     object_rigid_springs: list[RigidSpring]
 
 
@@ -391,6 +392,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         roller_ode2=[mbs.GetNodeODE2Index(n) for n in roller_node],
         bogie_ode2=mbs.GetNodeODE2Index(node_index["bogie"]),
         carbody_ode2=mbs.GetNodeODE2Index(node_index["half_carbody"]),
+        springs_in_object=in_object,
         object_springs=springs if in_object else [],
         object_rigid_springs=rigid_springs(p, eq) if in_object else [],
     )

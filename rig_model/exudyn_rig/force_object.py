@@ -64,15 +64,15 @@ class ForceObject:
         q: np.ndarray, v: np.ndarray,
     ) -> None:  # fmt: skip
         """The first ODE2 coordinate of the front and rear wheelset, the bogie and the half carbody
-        (int64; the carbody's is read only with springs), their reference positions (4, 3) [m],
+        (int64; -1 for the carbody when the object does not hold it, nor the springs), their
+        reference positions (4, 3) [m],
         the Cartesian and rigid-body spring tables the object computes
         (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; no rows: none); one call with the
         state ``q``, ``v`` now (numba loads or compiles the kernel here, not in the first HIL
         period), then none through numba's type dispatch."""
         self._nodes[:], self._reference[:] = nodes, reference
         self._springs = _spring_tables(cartesian, rigid)
-        with_springs = cartesian.shape[0] + rigid.shape[0] > 0
-        size = rig_kernel.N_GENERALIZED_SPRINGS if with_springs else rig_kernel.N_GENERALIZED
+        size = rig_kernel.N_GENERALIZED_SPRINGS if nodes[3] >= 0 else rig_kernel.N_GENERALIZED
         self._generalized = np.zeros(size)
         self._call(q, v)
         self._generalize = entry_point(rig_kernel.generalized_forces)
@@ -121,7 +121,8 @@ def object_bodies(
     k = spring_kernel
     names = (*WHEELSET_NAMES, "bogie", "half_carbody")
     slot = {name: i for i, name in enumerate(names)} | {"ground": k.SLOT_GROUND}
-    nodes = np.array([*system.wheelset_ode2, system.bogie_ode2, system.carbody_ode2], dtype=np.int64)
+    carbody = system.carbody_ode2 if system.springs_in_object else -1
+    nodes = np.array([*system.wheelset_ode2, system.bogie_ode2, carbody], dtype=np.int64)
     reference = np.array([equilibrium.positions[n] for n in names], dtype=float)
     cartesian = np.zeros((len(system.object_springs), k.N_SPRING_COLS))
     for row, spring in zip(cartesian, system.object_springs, strict=True):

@@ -158,7 +158,8 @@ def generalized_forces(
     frame, ``A^T tau``, with ``A`` from its rotation vector (the wheelsets': ``rotation``; the
     bogie's and the carbody's from ``q``, into the scratch ``rotations`` (4, 3, 3)); the forces and
     the roller loads as they are. ``nodes`` (4,) int64: the first ODE2 coordinate of the front and
-    rear wheelset, the bogie and the carbody; ``reference`` (4, 3): their reference positions [m];
+    rear wheelset, the bogie and the carbody (-1: the object holds neither the carbody nor
+    springs); ``reference`` (4, 3): their reference positions [m];
     ``springs``: the Cartesian and the rigid-body spring tables and the latter's scratch
     (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; tables without rows: no springs)."""
     cartesian, rigid, frames, vectors = springs
@@ -176,9 +177,9 @@ def generalized_forces(
         out[12 + j] = 0.0
         out[15 + j] = scratch[0, j] * loads[b] + scratch[1, j] * loads[b + 1] + scratch[2, j] * loads[b + 2]
     out[18], out[19] = loads[LOAD_ROLLER[0]], loads[LOAD_ROLLER[1]]
-    if cartesian.shape[0] + rigid.shape[0] == 0:
-        return
     carbody = nodes[3]
+    if carbody < 0:
+        return
     rotation_from_vector(q[carbody + 3], q[carbody + 4], q[carbody + 5], rotations[3])
     rotations[0, :, :] = rotation[0]
     rotations[1, :, :] = rotation[1]
