@@ -47,7 +47,7 @@ doc-check: $(STAMP)
 # Every benchmark script once (prints the performance figures; several minutes). compare_versions.py
 # needs a commit to compare with: .venv/bin/python benchmarks/compare_versions.py --against COMMIT.
 bench: $(STAMP)
-	for b in contact filter_bank filters hil_tick rig engine_floor realtime dashboard_cost install campaign hunting_stability machine_stalls; do \
+	for b in contact filter_bank filters hil_tick rig engine_floor realtime dashboard_cost install campaign hunting_stability machine_stalls rounding_floor; do \
 	  echo "== benchmarks/$$b.py"; $(BIN)/python benchmarks/$$b.py || exit 1; done
 
 lint: $(STAMP)
