@@ -65,11 +65,10 @@ class ForceObject:
     ) -> None:  # fmt: skip
         """The first ODE2 coordinate of the front and rear wheelset, the bogie and the half carbody
         (int64; -1 for the carbody when the object does not hold it, nor the springs), their
-        reference positions (4, 3) [m],
-        the Cartesian and rigid-body spring tables the object computes
-        (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; no rows: none); one call with the
-        state ``q``, ``v`` now (numba loads or compiles the kernel here, not in the first HIL
-        period), then none through numba's type dispatch."""
+        reference positions (4, 3) [m], the Cartesian and rigid-body spring tables the object
+        computes (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; no rows: none); one call
+        with the state ``q``, ``v`` now (numba loads or compiles the kernel here, not in the first
+        HIL period), then none through numba's type dispatch."""
         self._nodes[:], self._reference[:] = nodes, reference
         self._springs = _spring_tables(cartesian, rigid)
         size = rig_kernel.N_GENERALIZED_SPRINGS if nodes[3] >= 0 else rig_kernel.N_GENERALIZED
@@ -96,7 +95,8 @@ class ForceObject:
 
     def __call__(self, mbs: object, t: float, item: int, q: list, q_t: list) -> np.ndarray:
         """Exudyn's call: its arguments (Python lists of the object's coordinates) are not used,
-        the model reads the state as numpy arrays once."""
+        the model reads the state as numpy arrays once (two state reads, about as cheap as
+        converting the lists)."""
         self._call(*self._evaluate_loads())
         return self._generalized
 
