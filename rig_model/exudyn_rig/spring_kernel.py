@@ -52,7 +52,7 @@ N_RIGID_COLS = 86
 SLOT_GROUND = -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _body_point(
     q: np.ndarray, v: np.ndarray, k: int, reference: np.ndarray, rotation: np.ndarray, b: np.ndarray
 ) -> tuple[float, float, float, float, float, float]:
@@ -71,7 +71,7 @@ def _body_point(
     return px, py, pz, ux, uy, uz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _apply(
     out: np.ndarray, slot: int, rotation: np.ndarray, b: np.ndarray, fx: float, fy: float, fz: float
 ) -> None:
@@ -114,7 +114,7 @@ def add_spring_forces(
         _apply(out, j, rotations[j], b1, -fx, -fy, -fz)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rotation_vector(r: np.ndarray) -> tuple[float, float, float]:
     """The rotation vector of the rotation matrix ``r`` (the matrix logarithm, through its Euler
     parameters by Shepperd's branches, as Exudyn's ``LogSO3``: angle ``2 atan2(|e|, e_0)``)."""
@@ -138,7 +138,7 @@ def _rotation_vector(r: np.ndarray) -> tuple[float, float, float]:
     return scale * e1, scale * e2, scale * e3
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _log_translation(ox: float, oy: float, oz: float, d: np.ndarray, out: np.ndarray) -> None:
     """``out = T^-T(Omega) d``: the translation of the SE(3) logarithm, with Exudyn's inverse
     tangent operator of the SO(3) exponential ``T^-1 = beta I + skew(Omega / 2) + c Omega Omega^T``
@@ -158,7 +158,7 @@ def _log_translation(ox: float, oy: float, oz: float, d: np.ndarray, out: np.nda
     out[2] = beta * d[2] - 0.5 * (ox * d[1] - oy * d[0]) + dot * oz
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _marker(
     q: np.ndarray, v: np.ndarray, nodes: np.ndarray, reference: np.ndarray, rotations: np.ndarray,
     slot: int, b: np.ndarray, rotation: np.ndarray, motion: np.ndarray,
@@ -173,14 +173,16 @@ def _marker(
             motion[i], motion[3 + i], motion[6 + i] = b[i], 0.0, 0.0
         return
     k, r = nodes[slot], rotations[slot]
-    rotation[:, :] = r
+    for i in range(3):
+        for j in range(3):
+            rotation[i, j] = r[i, j]
     px, py, pz, ux, uy, uz = _body_point(q, v, k, reference[slot], r, b)
     motion[0], motion[1], motion[2], motion[3], motion[4], motion[5] = px, py, pz, ux, uy, uz
     for i in range(3):
         motion[6 + i] = r[i, 0] * v[k + 3] + r[i, 1] * v[k + 4] + r[i, 2] * v[k + 5]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _transposed_times(a: np.ndarray, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     """``out = a^T (x - y)`` for a (3, 3) and 3-vectors."""
     for c in range(3):
@@ -230,27 +232,40 @@ def add_rigid_spring_forces(
         fx, fy, fz = _rotated(mid, work[3:6])
         mx, my, mz = _rotated(mid, work[6:9])
         sx, sy, sz = _rotated(mid, u[0:3])  # A_m u_t
-        for slot, motion, sign in ((i, motion0, 1.0), (j, motion1, -1.0)):
-            if slot < 0:
-                continue
-            k, r = nodes[slot], rotations[slot]
-            lever = work[0:3]  # from the body's centre to where the force acts (global)
-            lever[0] = motion[0] + sign * 0.5 * sx - (reference[slot, 0] + q[k])
-            lever[1] = motion[1] + sign * 0.5 * sy - (reference[slot, 1] + q[k + 1])
-            lever[2] = motion[2] + sign * 0.5 * sz - (reference[slot, 2] + q[k + 2])
-            tx = sign * (lever[1] * fz - lever[2] * fy + mx)
-            ty = sign * (lever[2] * fx - lever[0] * fz + my)
-            tz = sign * (lever[0] * fy - lever[1] * fx + mz)
-            o = SLOT_OFFSET[slot]
-            out[o] += sign * fx
-            out[o + 1] += sign * fy
-            out[o + 2] += sign * fz
-            out[o + 3] += r[0, 0] * tx + r[1, 0] * ty + r[2, 0] * tz  # A^T tau
-            out[o + 4] += r[0, 1] * tx + r[1, 1] * ty + r[2, 1] * tz
-            out[o + 5] += r[0, 2] * tx + r[1, 2] * ty + r[2, 2] * tz
+        shift, wrench = (0.5 * sx, 0.5 * sy, 0.5 * sz), (fx, fy, fz, mx, my, mz)
+        _apply_wrench(out, q, nodes, reference, rotations, i, motion0, 1.0, shift, wrench)
+        _apply_wrench(out, q, nodes, reference, rotations, j, motion1, -1.0, shift, wrench)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
+def _apply_wrench(
+    out: np.ndarray, q: np.ndarray, nodes: np.ndarray, reference: np.ndarray, rotations: np.ndarray,
+    slot: int, motion: np.ndarray, sign: float, half_shift: tuple, wrench: tuple,
+) -> None:  # fmt: skip
+    """Add ``sign`` times the ``wrench`` (force and torque, global) to the generalized forces of
+    the body in ``slot`` (none for the ground), the force acting at its marker point (``motion``'s
+    position) moved by ``sign`` times ``half_shift``."""
+    if slot < 0:
+        return
+    fx, fy, fz, mx, my, mz = wrench
+    k, r = nodes[slot], rotations[slot]
+    # from the body's centre to where the force acts (global)
+    lx = motion[0] + sign * half_shift[0] - (reference[slot, 0] + q[k])
+    ly = motion[1] + sign * half_shift[1] - (reference[slot, 1] + q[k + 1])
+    lz = motion[2] + sign * half_shift[2] - (reference[slot, 2] + q[k + 2])
+    tx = sign * (ly * fz - lz * fy + mx)
+    ty = sign * (lz * fx - lx * fz + my)
+    tz = sign * (lx * fy - ly * fx + mz)
+    o = SLOT_OFFSET[slot]
+    out[o] += sign * fx
+    out[o + 1] += sign * fy
+    out[o + 2] += sign * fz
+    out[o + 3] += r[0, 0] * tx + r[1, 0] * ty + r[2, 0] * tz  # A^T tau
+    out[o + 4] += r[0, 1] * tx + r[1, 1] * ty + r[2, 1] * tz
+    out[o + 5] += r[0, 2] * tx + r[1, 2] * ty + r[2, 2] * tz
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _product(a: np.ndarray, b: np.ndarray, transpose_a: bool, out: np.ndarray) -> None:
     """``out = a b`` (or ``a^T b``) for (3, 3) matrices."""
     for r in range(3):
@@ -261,7 +276,7 @@ def _product(a: np.ndarray, b: np.ndarray, transpose_a: bool, out: np.ndarray) -
                 out[r, c] = a[r, 0] * b[0, c] + a[r, 1] * b[1, c] + a[r, 2] * b[2, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rotated(a: np.ndarray, x: np.ndarray) -> tuple[float, float, float]:
     """``a x`` for a (3, 3) and a 3-vector."""
     return (
