@@ -31,6 +31,7 @@ def _model(springs: str, kind: str = "explicit", **disturbances: float) -> RigMo
 def _right_hand_side(model: RigModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Exudyn's ODE2 right-hand side (all forces but the inertial ones) of the state ``(q, v)``."""
     settings = exu.SimulationSettings()
+    settings.solution.file.write = False  # no solution file in the working folder
     settings.timeIntegration.solverType = exu.DynamicSolverType.RK44
     settings.timeIntegration.numberOfSteps, settings.timeIntegration.endTime = 1, 1e-3
     solver = exu.MainSolverExplicit()
