@@ -9,8 +9,11 @@ Checks out ``COMMIT`` into a temporary git worktree and compares it with the wor
 
 * **Imports.** Each version runs from an import view of its own tree (:func:`import_path`: the
   ``[tool.setuptools.package-dir]`` mappings of its ``pyproject.toml`` linked under their installed
-  names, the tree itself behind them on ``PYTHONPATH``). Without the view, the working tree's
-  editable install would supply ``rollerrig.rig_model`` and the rest to the other version.
+  names, the tree itself behind them on ``PYTHONPATH``), Python started with ``-P`` (the current
+  folder not first on ``sys.path``), checked before any run (:func:`check_imports`). Without the
+  view, or without ``-P``, the working tree's editable install would supply ``rollerrig.rig_model``
+  and the rest to the other version (runs before 2026-12-25 02:55 had that defect: their "old"
+  was the old ``rollerrig/`` package on the working tree's rig model, blocks and dashboard).
 * **Kernels.** Each version's numba kernels are loaded or compiled once before any timing (its
   ``tests/warm_kernels.py``).
 * **Runs.** Per scenario (default: every full 3D scenario but the braking ones, as
@@ -83,15 +86,36 @@ def environment(path: str) -> dict[str, str]:
 def warm(tree: Path, path: str) -> None:
     """Load or compile the version's numba kernels once (untimed)."""
     script = tree / "tests" / "warm_kernels.py"
-    if script.exists():
-        subprocess.run([sys.executable, str(script)], env=environment(path), cwd=script.parent,
+    if script.exists():  # -P: not the script's folder first (below); its helpers come after the view
+        env = environment(os.pathsep.join([path, str(script.parent)]))
+        subprocess.run([sys.executable, "-P", str(script)], env=env, cwd=script.parent,
                        check=True, capture_output=True)  # fmt: skip
+
+
+def check_imports(tree: Path, path: str) -> None:
+    """Exit with a message unless the view ``path`` serves every code package of ``tree`` (those
+    of its ``pyproject.toml``: the ``package-dir`` mappings, or the listed ``packages`` of older
+    layouts) from ``tree``. Every run starts Python with ``-P``: without it the current folder (the
+    tree) comes first on ``sys.path``, ``rollerrig`` is then imported from ``tree/rollerrig``,
+    which holds no ``rig_model``, and the working tree's editable install supplies
+    ``rollerrig.rig_model``, ``hil_blocks``, ``dashboard`` and ``data`` to the other version."""
+    setuptools = tomllib.loads((tree / "pyproject.toml").read_text()).get("tool", {}).get("setuptools", {})
+    names = [
+        n for n in setuptools.get("package-dir", {}) if n.startswith("rollerrig.") and n != "rollerrig.data"
+    ]
+    names += [n for n in setuptools.get("packages", []) if "." not in n and not n.endswith("_data")]
+    probe = f"import importlib; print('\\n'.join(importlib.import_module(n).__file__ for n in {names!r}))"
+    out = subprocess.run([sys.executable, "-P", "-c", probe], env=environment(path), cwd=tree,
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    for name, file in zip(names, out.stdout.split(), strict=True):
+        if not Path(file).resolve().is_relative_to(tree.resolve()):
+            sys.exit(f"compare_versions: the code of {tree} would import {name} from {file}")
 
 
 def run(tree: Path, path: str, scenario: Path, overrides: list[str]) -> dict | None:
     """The metrics of one run of ``scenario`` with the code of ``tree``; None if it refuses the file."""
     out = subprocess.run(
-        [sys.executable, "-c", RUNNER, str(scenario), *overrides],
+        [sys.executable, "-P", "-c", RUNNER, str(scenario), *overrides],
         env=environment(path), capture_output=True, text=True, cwd=tree,
     )  # fmt: skip
     if out.returncode != 0:
@@ -196,6 +220,7 @@ def main() -> None:
                 "new": (ROOT, import_path(ROOT, Path(tmp) / "view-new")),
             }
             for tree, path in versions.values():
+                check_imports(tree, path)
                 warm(tree, path)
             print(f"old: {args.against or 'the working tree'}, new: the working tree; overrides {overrides}")
             for name in args.scenarios or full_3d_scenarios():
