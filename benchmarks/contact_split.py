@@ -45,7 +45,7 @@ def _kernel_args(model, q: np.ndarray, v: np.ndarray, contact: bool) -> tuple:  
     m = model
     return (
         q, v, m._index, m._rig, m._torques, m.contact.kernel_args, contact, m._state, m._rotation,
-        m._body, m._pairs, m._count, m._values, m._loads, m._support, m._health,
+        m._body, m._pairs, m._count, m._values, m._loads, m._support, m._health, m._object,
     )  # fmt: skip
 
 
@@ -68,11 +68,11 @@ def record_states(scenario: str, sim_time: float) -> tuple[np.ndarray, np.ndarra
 
 @njit
 def _evaluate_all(q, v, index, rig, torques, contact, compute, state, rotation, body, pairs, count,
-                  values, loads, support, health) -> None:  # fmt: skip
+                  values, loads, support, health, force_object) -> None:  # fmt: skip
     for j in range(q.shape[0]):
         rig_kernel.rig_evaluate(
             q[j], v[j], index, rig, torques, contact, compute, state, rotation, body, pairs, count, values,
-            loads, support, health,
+            loads, support, health, force_object,
         )  # fmt: skip
 
 

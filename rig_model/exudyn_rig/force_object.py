@@ -23,7 +23,6 @@ from rollerrig.rig_model.exudyn_rig import spring_kernel
 from rollerrig.rig_model.exudyn_rig.builder import ExudynRig
 from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium
 from rollerrig.rig_model.exudyn_rig.parameters import WHEELSET_NAMES
-from rollerrig.rig_model.kernel_cache import entry_point
 
 #: Exudyn's own threshold of its check for memory allocations during a solve
 #: (``exudyn.solver.solverCheckMemoryAllocationsThreshold``, read when the module is imported).
@@ -36,51 +35,19 @@ ALLOCATIONS_PER_STEP = 14
 class ForceObject:
     """The force user function ``f(mbs, t, item, q, q_t)`` of the rig's one force object.
 
-    ``evaluate_loads()`` evaluates every load of the configuration Exudyn evaluates now into
-    ``loads`` (layout of :mod:`rollerrig.rig_model.exudyn_rig.kernel`), the wheelset rotations
-    into ``rotation``, and returns the system's ODE2 coordinates and velocities. :meth:`bind` gives
-    the bodies' coordinates and the springs the object carries once the system is built, and
-    compiles (or loads) the kernel.
+    ``evaluate_loads()`` evaluates every load of the configuration Exudyn evaluates now, and with
+    them the object's generalized forces into the array :meth:`bind` gives once the system is
+    built (:func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`, the same compiled call).
     """
 
-    def __init__(
-        self,
-        evaluate_loads: Callable[[], tuple[np.ndarray, np.ndarray]],
-        loads: np.ndarray,
-        rotation: np.ndarray,
-    ) -> None:
-        self._evaluate_loads, self._loads, self._rotation = evaluate_loads, loads, rotation
+    def __init__(self, evaluate_loads: Callable[[], object]) -> None:
+        self._evaluate_loads = evaluate_loads
         self._generalized = np.zeros(rig_kernel.N_GENERALIZED)
-        self._rotations = np.zeros((4, 3, 3))
-        self._nodes = np.full(4, -1, dtype=np.int64)
-        self._reference = np.zeros((4, 3))
-        self._springs = _spring_tables(
-            np.zeros((0, spring_kernel.N_SPRING_COLS)), np.zeros((0, spring_kernel.N_RIGID_COLS))
-        )
-        self._generalize = rig_kernel.generalized_forces
 
-    def bind(
-        self, nodes: np.ndarray, reference: np.ndarray, cartesian: np.ndarray, rigid: np.ndarray,
-        q: np.ndarray, v: np.ndarray,
-    ) -> None:  # fmt: skip
-        """The first ODE2 coordinate of the front and rear wheelset, the bogie and the half carbody
-        (int64; -1 for the carbody when the object does not hold it, nor the springs), their
-        reference positions (4, 3) [m], the Cartesian and rigid-body spring tables the object
-        computes (:mod:`rollerrig.rig_model.exudyn_rig.spring_kernel`; no rows: none); one call
-        with the state ``q``, ``v`` now (numba loads or compiles the kernel here, not in the first
-        HIL period), then none through numba's type dispatch."""
-        self._nodes[:], self._reference[:] = nodes, reference
-        self._springs = _spring_tables(cartesian, rigid)
-        size = rig_kernel.N_GENERALIZED_SPRINGS if nodes[3] >= 0 else rig_kernel.N_GENERALIZED
-        self._generalized = np.zeros(size)
-        self._call(q, v)
-        self._generalize = entry_point(rig_kernel.generalized_forces)
-
-    def _call(self, q: np.ndarray, v: np.ndarray) -> None:
-        self._generalize(
-            q, v, self._nodes, self._reference, self._rotation, self._loads, self._springs, self._rotations,
-            self._generalized,
-        )  # fmt: skip
+    def bind(self, generalized: np.ndarray) -> None:
+        """The array the model's evaluation fills with the generalized forces (its size: the
+        object's coordinates)."""
+        self._generalized = generalized
 
     @staticmethod
     def expect_allocations(steps: int) -> None:
@@ -97,27 +64,19 @@ class ForceObject:
         """Exudyn's call: its arguments (Python lists of the object's coordinates) are not used,
         the model reads the state as numpy arrays once (two state reads, about as cheap as
         converting the lists)."""
-        self._call(*self._evaluate_loads())
+        self._evaluate_loads()
         return self._generalized
 
 
-def _spring_tables(cartesian: np.ndarray, rigid: np.ndarray) -> tuple:
-    """The ``springs`` argument of :func:`rollerrig.rig_model.exudyn_rig.kernel.generalized_forces`:
-    both tables and the rigid-body springs' scratch."""
-    return (
-        np.ascontiguousarray(cartesian, dtype=float), np.ascontiguousarray(rigid, dtype=float),
-        np.zeros((5, 3, 3)), np.zeros((5, 9)),
-    )  # fmt: skip
-
-
-def object_bodies(
-    system: ExudynRig, equilibrium: Equilibrium
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """What :meth:`ForceObject.bind` needs of the built ``system``: the first ODE2 coordinate of
-    each body slot of :mod:`rollerrig.rig_model.exudyn_rig.spring_kernel` (front and rear wheelset,
-    bogie, half carbody), their reference positions (``equilibrium``'s) and the tables of the
-    springs the object computes (:attr:`rollerrig.rig_model.exudyn_rig.builder.ExudynRig.object_springs`,
-    ``object_rigid_springs``)."""
+def object_arguments(system: ExudynRig, equilibrium: Equilibrium, with_object: bool) -> tuple:
+    """The ``force_object`` argument of :func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`
+    for the built ``system``: the first ODE2 coordinate of each body slot of
+    :mod:`rollerrig.rig_model.exudyn_rig.spring_kernel` (front and rear wheelset, bogie, half
+    carbody: -1 unless the object holds it), their reference positions (``equilibrium``'s), the
+    tables of the springs the object computes
+    (:attr:`rollerrig.rig_model.exudyn_rig.builder.ExudynRig.object_springs`,
+    ``object_rigid_springs``) with their scratch, the rotations' scratch and the generalized forces
+    (size 0 ``without_object``: none computed)."""
     k = spring_kernel
     names = (*WHEELSET_NAMES, "bogie", "half_carbody")
     slot = {name: i for i, name in enumerate(names)} | {"ground": k.SLOT_GROUND}
@@ -139,4 +98,6 @@ def object_bodies(
         row[k.COL_R_STIFFNESS : k.COL_R_STIFFNESS + 36] = spring.stiffness.ravel()
         row[k.COL_R_DAMPING : k.COL_R_DAMPING + 36] = spring.damping.ravel()
         row[k.COL_R_OFFSET : k.COL_R_OFFSET + 6] = spring.offset
-    return nodes, reference, cartesian, rigid
+    size = rig_kernel.N_GENERALIZED_SPRINGS if system.springs_in_object else rig_kernel.N_GENERALIZED
+    springs = (cartesian, rigid, np.zeros((5, 3, 3)), np.zeros((5, 9)))
+    return nodes, reference, springs, np.zeros((4, 3, 3)), np.zeros(size if with_object else 0)

@@ -79,14 +79,18 @@ def rig_evaluate(
     contact: tuple, compute_contact: bool,
     state: np.ndarray, rotation: np.ndarray, body: np.ndarray, pair_out: np.ndarray,
     count_out: np.ndarray, contact_out: np.ndarray, loads: np.ndarray, support: np.ndarray,
-    health: np.ndarray,
+    health: np.ndarray, force_object: tuple,
 ) -> int:  # fmt: skip
     """State, contact (when ``compute_contact``; otherwise the contact outputs of the previous
-    call are kept, for the same state), loads and support reactions (module docstring).
+    call are kept, for the same state), loads and support reactions (module docstring), and the
+    generalized forces of the rig's one force object (:func:`generalized_forces`).
     ``contact`` is the tuple of the constant arguments of
     :func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs` (profiles, grids, pieces, gap bounds, band
     origins, parameters, Hertz and Kalker tables, scratch, out-of-round geometry; the roller angles of
-    ``state`` feed the latter). Returns the status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is
+    ``state`` feed the latter). ``force_object``: the arguments of :func:`generalized_forces` beyond
+    the state and the loads, ``(nodes, reference, springs, rotations, out)``; an ``out`` of size 0:
+    no force object (one call: a second kernel call would cost the unboxing of its arrays again,
+    about 1.7 us). Returns the status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is
     False)."""
     wheels, rollers, grids, pieces, bounds, band, params, hertz, kalker, works, tables, geometry = contact
     finite, v_max = 1.0, 0.0
@@ -142,6 +146,9 @@ def rig_evaluate(
         support[i, 2] = (
             -(omega * omega) * uz - alpha * ux - body[i, pairs_kernel.BODY_ROLLER_FORCE + 2] - weight_z
         )
+    nodes, reference, springs, rotations, generalized = force_object
+    if generalized.size != 0:
+        generalized_forces(q, v, nodes, reference, rotation, loads, springs, rotations, generalized)
     return status
 
 
@@ -181,8 +188,10 @@ def generalized_forces(
     if carbody < 0:
         return
     rotation_from_vector(q[carbody + 3], q[carbody + 4], q[carbody + 5], rotations[3])
-    rotations[0, :, :] = rotation[0]
-    rotations[1, :, :] = rotation[1]
+    for i in range(2):
+        for j in range(3):
+            for c in range(3):
+                rotations[i, j, c] = rotation[i, j, c]
     for j in range(20, N_GENERALIZED_SPRINGS):
         out[j] = 0.0
     spring_kernel.add_spring_forces(q, v, nodes, reference, rotations, cartesian, out)

@@ -57,7 +57,7 @@ from rollerrig.rig_model.exudyn_rig.builder import (
     view_load_functions,
 )
 from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
-from rollerrig.rig_model.exudyn_rig.force_object import ForceObject, object_bodies
+from rollerrig.rig_model.exudyn_rig.force_object import ForceObject, object_arguments
 from rollerrig.rig_model.exudyn_rig.parameters import (
     WHEELSET_NAMES,
     RigParameters,
@@ -122,9 +122,7 @@ class RigModel(RigViews):
         self._health = np.array([1.0, 0.0, 0.0])  # finite, max |v|, max |Gy| of the last evaluation
         self._fused_loads = not config.solver.loads_jacobian
         one_object = config.solver.kind != "implicit" and config.solver.rig_loads == "object"
-        self._force_object = (
-            ForceObject(self._evaluate_loads, self._loads, self._rotation) if one_object else None
-        )
+        self._force_object = ForceObject(self._evaluate_loads) if one_object else None
         self._kernel = rig_kernel.rig_evaluate
         self.system = build_system(config, p, self.equilibrium, self)
         self.mbs = self.system.mbs
@@ -134,6 +132,9 @@ class RigModel(RigViews):
         self._ws_ref = np.array([self.equilibrium.positions[n] for n in WHEELSET_NAMES])
         # its constant inputs
         self._index = np.array([*self.system.wheelset_ode2, *self.system.roller_ode2], dtype=np.int64)
+        self._object = object_arguments(self.system, self.equilibrium, self._force_object is not None)
+        if self._force_object is not None:
+            self._force_object.bind(self._object[-1])
         unbalance = [float(imb.unbalance[:, c].sum()) for imb in p.roller_imbalance for c in (0, 2)]
         self._rig = np.array(
             [*self._ws_ref.ravel(), p.roller_inertia, p.gravity, p.roller_weight[2], *unbalance]
@@ -151,8 +152,6 @@ class RigModel(RigViews):
         # kernels' first calls (numba loading them from its cache, ~20 ms) are paid by the build,
         # not by the first HIL period; from then on they are called without type dispatch
         self._evaluate_current()
-        if self._force_object is not None:
-            self._force_object.bind(*object_bodies(self.system, self.equilibrium), *self._current())
         self._kernel = entry_point(rig_kernel.rig_evaluate)
         self.contact.calls, self.contact.seconds = 0, 0.0  # contact_share counts from here
 
@@ -247,7 +246,7 @@ class RigModel(RigViews):
             status = self._kernel(
                 q, v, self._index, self._rig, self._torques, self.contact.kernel_args, compute_contact,
                 self._state, self._rotation, self._body, self._pairs, self._count, self._values,
-                self._loads, self._support, self._health,
+                self._loads, self._support, self._health, self._object,
             )  # fmt: skip
             if status != pairs_kernel.RIG_CAPACITY:
                 break
@@ -263,6 +262,7 @@ class RigModel(RigViews):
             )
         if self._failure is not None:
             self._loads[:] = 0.0
+            self._object[-1][:] = 0.0  # the force object's generalized forces
 
     def _current(self) -> tuple[np.ndarray, np.ndarray]:
         sd = self.mbs.systemData
