@@ -138,18 +138,23 @@ def numeric_leaves(metrics: object, prefix: str = "") -> dict[str, float]:
     return {prefix.rstrip("."): float(metrics)}
 
 
+def relative_differences(new: dict, old: dict) -> list[tuple[float, str]]:
+    """``(relative difference, key)`` of every numeric metric both report (relative to the larger
+    magnitude), largest first (ties in key order)."""
+    a, b = numeric_leaves(new), numeric_leaves(old)
+    rows = []
+    for key in sorted(set(a) & set(b)):
+        scale = max(abs(a[key]), abs(b[key]))
+        rows.append((abs(a[key] - b[key]) / scale if scale > 0.0 else 0.0, key))
+    return sorted(rows, key=lambda row: -row[0])
+
+
 def largest_difference(new: dict, old: dict) -> tuple[float, str, int]:
     """Largest relative difference over the numeric metrics both versions report, its key and the
     number of metrics compared."""
-    a, b = numeric_leaves(new), numeric_leaves(old)
-    worst, worst_key = 0.0, "-"
-    common = sorted(set(a) & set(b))
-    for key in common:
-        scale = max(abs(a[key]), abs(b[key]))
-        rel = abs(a[key] - b[key]) / scale if scale > 0.0 else 0.0
-        if rel > worst:
-            worst, worst_key = rel, key
-    return worst, worst_key, len(common)
+    rows = relative_differences(new, old)
+    worst, worst_key = rows[0] if rows and rows[0][0] > 0.0 else (0.0, "-")
+    return worst, worst_key, len(rows)
 
 
 def relative(new: float | None, old: float | None) -> str:

@@ -18,7 +18,7 @@ import json
 import subprocess
 import sys
 
-from compare_versions import numeric_leaves
+from compare_versions import numeric_leaves, relative_differences
 from quick import add_quick_flag, apply_quick
 
 RUNNER = """
@@ -53,16 +53,12 @@ def main() -> None:
     parser.add_argument("--show", type=int, default=5, help="metrics shown, largest difference first")
     add_quick_flag(parser)
     args = apply_quick(parser.parse_args(), scenario="scenario2_imbalance_filter_smoke")
-    a = numeric_leaves(metrics("as built", args.scenario, args.set))
-    b = numeric_leaves(metrics("reversed", args.scenario, args.set))
-    rows = []
-    for key in sorted(set(a) & set(b)):
-        scale = max(abs(a[key]), abs(b[key]))
-        rows.append((abs(a[key] - b[key]) / scale if scale > 0.0 else 0.0, key, a[key], b[key]))
-    rows.sort(reverse=True)
+    built, reversed_order = (metrics(order, args.scenario, args.set) for order in ("as built", "reversed"))
+    rows = relative_differences(built, reversed_order)
+    a, b = numeric_leaves(built), numeric_leaves(reversed_order)
     print(f"{args.scenario}: relative differences from the connectors' order alone, {len(rows)} metrics")
-    for rel, key, x, y in rows[: args.show]:
-        print(f"  {key:40s} {rel:9.2e}   {x:.10g} / {y:.10g}")
+    for rel, key in rows[: args.show]:
+        print(f"  {key:40s} {rel:9.2e}   {a[key]:.10g} / {b[key]:.10g}")
 
 
 if __name__ == "__main__":

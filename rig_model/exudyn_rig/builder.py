@@ -331,13 +331,13 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
 
     # suspensions -----------------------------------------------------------------------------
     force_object = loads.force_function()
-    springs = cartesian_springs(p, eq)
+    springs, rigid_all = cartesian_springs(p, eq), rigid_springs(p, eq)
     in_object = force_object is not None and config.solver.springs == "object"
     connectors = [] if in_object else springs  # Exudyn sums its connectors in creation order: the
     for spring in connectors:  # suspension, the secondary rotational spring, traction rod, restraint
         if spring.name != "traction_rod":
             _create_spring(mbs, body_index, spring)
-    rigid = [] if in_object else rigid_springs(p, eq)
+    rigid = [] if in_object else rigid_all
     for spring in rigid:
         if spring.name == "secondary_rotational":
             _create_rigid_spring(mbs, body_index, ground, spring)
@@ -394,7 +394,7 @@ def build_system(config: RigModelConfig, p: RigParameters, eq: Equilibrium, load
         carbody_ode2=mbs.GetNodeODE2Index(node_index["half_carbody"]),
         springs_in_object=in_object,
         object_springs=springs if in_object else [],
-        object_rigid_springs=rigid_springs(p, eq) if in_object else [],
+        object_rigid_springs=rigid_all if in_object else [],
     )
 
 

@@ -40,7 +40,7 @@ class ForceObject:
     built (:func:`rollerrig.rig_model.exudyn_rig.kernel.rig_evaluate`, the same compiled call).
     """
 
-    def __init__(self, evaluate_loads: Callable[[], object]) -> None:
+    def __init__(self, evaluate_loads: Callable[[], None]) -> None:
         self._evaluate_loads = evaluate_loads
         self._generalized = np.zeros(rig_kernel.N_GENERALIZED)
 
@@ -78,8 +78,11 @@ def object_arguments(system: ExudynRig, equilibrium: Equilibrium, with_object: b
     ``object_rigid_springs``) with their scratch, the rotations' scratch and the generalized forces
     (size 0 ``without_object``: none computed)."""
     k = spring_kernel
-    names = (*WHEELSET_NAMES, "bogie", "half_carbody")
-    slot = {name: i for i, name in enumerate(names)} | {"ground": k.SLOT_GROUND}
+    front, rear = WHEELSET_NAMES
+    slot = {front: k.SLOT_FRONT_WHEELSET, rear: k.SLOT_REAR_WHEELSET, "bogie": k.SLOT_BOGIE}
+    slot |= {"half_carbody": k.SLOT_CARBODY}
+    names = sorted(slot, key=slot.__getitem__)  # in slot order
+    slot["ground"] = k.SLOT_GROUND
     carbody = system.carbody_ode2 if system.springs_in_object else -1
     nodes = np.array([*system.wheelset_ode2, system.bogie_ode2, carbody], dtype=np.int64)
     reference = np.array([equilibrium.positions[n] for n in names], dtype=float)

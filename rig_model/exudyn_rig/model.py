@@ -290,19 +290,18 @@ class RigModel(RigViews):
         an explicit solver, :mod:`.force_object`), else None (the seven load functions)."""
         return self._force_object
 
-    def _evaluate_loads(self) -> tuple[np.ndarray, np.ndarray]:
-        """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`);
-        returns its ODE2 coordinates and velocities."""
+    def _evaluate_loads(self) -> None:
+        """Every load of the configuration Exudyn evaluates now (see :meth:`load_functions`), and
+        the force object's generalized forces."""
         q, v = self._current()
         if not self._fused_loads:  # loads evaluated one by one (numerical load Jacobians)
             last = self._last_state
             if last is not None and np.array_equal(q, last[0]) and np.array_equal(v, last[1]):
-                return q, v
+                return
             self._last_state = (q.copy(), v.copy())
         self._evaluate(q, v, compute_contact=not self._reuse_contact)
         self._reuse_contact = False
         self._outputs_of = None
-        return q, v
 
     def _fail(self, cause: str) -> None:
         if self._failure is None:
