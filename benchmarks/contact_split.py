@@ -42,11 +42,7 @@ def _model(scenario: str, geometry: str):  # noqa: ANN202 (the rig model of a Hi
 
 def _kernel_args(model, q: np.ndarray, v: np.ndarray, contact: bool) -> tuple:  # noqa: ANN001
     """The arguments of ``rig_evaluate`` for the state ``(q, v)``, the model's own buffers."""
-    m = model
-    return (
-        q, v, m._index, m._rig, m._torques, m.contact.kernel_args, contact, m._state, m._rotation,
-        m._body, m._pairs, m._count, m._values, m._loads, m._support, m._health, m._object,
-    )  # fmt: skip
+    return q, v, contact, model._buffers
 
 
 def record_states(scenario: str, sim_time: float) -> tuple[np.ndarray, np.ndarray]:
@@ -57,7 +53,7 @@ def record_states(scenario: str, sim_time: float) -> tuple[np.ndarray, np.ndarra
     states: list[tuple[np.ndarray, np.ndarray]] = []
 
     def recording(q: np.ndarray, v: np.ndarray, *rest: object) -> int:
-        if rest[4]:  # compute_contact
+        if rest[0]:  # compute_contact
             states.append((q.copy(), v.copy()))
         return kernel(q, v, *rest)
 
@@ -67,13 +63,9 @@ def record_states(scenario: str, sim_time: float) -> tuple[np.ndarray, np.ndarra
 
 
 @njit
-def _evaluate_all(q, v, index, rig, torques, contact, compute, state, rotation, body, pairs, count,
-                  values, loads, support, health, force_object) -> None:  # fmt: skip
+def _evaluate_all(q, v, compute, buffers) -> None:  # noqa: ANN001
     for j in range(q.shape[0]):
-        rig_kernel.rig_evaluate(
-            q[j], v[j], index, rig, torques, contact, compute, state, rotation, body, pairs, count, values,
-            loads, support, health, force_object,
-        )  # fmt: skip
+        rig_kernel.rig_evaluate(q[j], v[j], compute, buffers)
 
 
 def _best(fn, repeats: int) -> float:  # noqa: ANN001

@@ -11,7 +11,8 @@ gravity torque of its eccentric masses) and the support reaction of each roller
 (:func:`rollerrig.rig_model.sensors.support_reaction`: ``m_e a_e - F_contact - m g``).
 
 Layout of the small arrays (the model packs them once,
-:class:`rollerrig.rig_model.exudyn_rig.model.RigModel`):
+:class:`rollerrig.rig_model.exudyn_rig.model.RigModel`, with the others in the one structure of
+:mod:`.evaluation_buffers`):
 
 * ``index`` int64: first ODE2 coordinate of the front and the rear wheelset node, then of the
   front and the rear roller coordinate;
@@ -45,7 +46,8 @@ from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.contact.kernels import out_of_round as out_of_round_kernel
 from rollerrig.rig_model.contact.kernels import pairs as pairs_kernel
 from rollerrig.rig_model.contact.kernels import tabulated as tabulated_kernel
-from rollerrig.rig_model.exudyn_rig import rotation_kernel, spring_kernel
+from rollerrig.rig_model.exudyn_rig import evaluation_buffers, rotation_kernel, spring_kernel
+from rollerrig.rig_model.exudyn_rig.evaluation_buffers import EvaluationBuffers
 from rollerrig.rig_model.exudyn_rig.rotation_kernel import rotation_from_vector
 
 #: Values in the loads output: 2 x (force, torque) + bogie torque + 2 roller loads.
@@ -74,24 +76,25 @@ RIG_UNBALANCE = 9
 
 
 @njit(cache=True, error_model="numpy")
-def rig_evaluate(
-    q: np.ndarray, v: np.ndarray, index: np.ndarray, rig: np.ndarray, torques: np.ndarray,
-    contact: tuple, compute_contact: bool,
-    state: np.ndarray, rotation: np.ndarray, body: np.ndarray, pair_out: np.ndarray,
-    count_out: np.ndarray, contact_out: np.ndarray, loads: np.ndarray, support: np.ndarray,
-    health: np.ndarray, force_object: tuple,
-) -> int:  # fmt: skip
+def rig_evaluate(q: np.ndarray, v: np.ndarray, compute_contact: bool, buffers: EvaluationBuffers) -> int:
     """State, contact (when ``compute_contact``; otherwise the contact outputs of the previous
     call are kept, for the same state), loads and support reactions (module docstring), and the
-    generalized forces of the rig's one force object (:func:`generalized_forces`).
-    ``contact`` is the tuple of the constant arguments of
+    generalized forces of the rig's one force object (:func:`generalized_forces`), from the state
+    ``(q, v)`` into ``buffers`` (:mod:`.evaluation_buffers`: one object, so that a call from Python
+    unboxes one pointer instead of 51 arrays). Its fields: ``index``, ``rig``, ``torques`` (module
+    docstring); ``contact``, the tuple of the constant arguments of
     :func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs` (profiles, grids, pieces, gap bounds, band
     origins, parameters, Hertz and Kalker tables, scratch, out-of-round geometry; the roller angles of
-    ``state`` feed the latter). ``force_object``: the arguments of :func:`generalized_forces` beyond
-    the state and the loads, ``(nodes, reference, springs, rotations, out)``; an ``out`` of size 0:
-    no force object (one call: a second kernel call would cost the unboxing of its arrays again,
-    about 1.7 us). Returns the status of ``rig_pairs`` (``RIG_OK`` when ``compute_contact`` is
-    False)."""
+    ``state`` feed the latter); the outputs ``state``, ``rotation``, ``body``, ``pairs``, ``count``,
+    ``values`` (``rig_pairs``'s), ``loads``, ``support``, ``health``; ``force_object``: the
+    arguments of :func:`generalized_forces` beyond the state and the loads, ``(nodes, reference,
+    springs, rotations, out)``, an ``out`` of size 0: no force object (one call: a second kernel call
+    would cost the unboxing of its arrays again). Returns the status of ``rig_pairs`` (``RIG_OK``
+    when ``compute_contact`` is False)."""
+    b = buffers
+    index, rig, torques, contact, state, rotation = b.index, b.rig, b.torques, b.contact, b.state, b.rotation
+    body, pair_out, count_out, contact_out = b.body, b.pairs, b.count, b.values
+    loads, support, health, force_object = b.loads, b.support, b.health, b.force_object
     wheels, rollers, grids, pieces, bounds, band, params, hertz, kalker, works, tables, geometry = contact
     finite, v_max = 1.0, 0.0
     for j in range(q.size):
@@ -212,5 +215,6 @@ kernel_cache.flush_stale(
         out_of_round.__file__,
         spring_kernel.__file__,
         rotation_kernel.__file__,
+        evaluation_buffers.__file__,
     ],  # fmt: skip
 )

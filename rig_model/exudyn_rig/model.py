@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from types import SimpleNamespace
 
 import exudyn as exu
 import numpy as np
@@ -57,6 +58,7 @@ from rollerrig.rig_model.exudyn_rig.builder import (
     view_load_functions,
 )
 from rollerrig.rig_model.exudyn_rig.equilibrium import Equilibrium, NoStaticPoseError, static_equilibrium
+from rollerrig.rig_model.exudyn_rig.evaluation_buffers import EvaluationBuffers, evaluation_buffers
 from rollerrig.rig_model.exudyn_rig.force_object import ForceObject, object_arguments
 from rollerrig.rig_model.exudyn_rig.parameters import (
     WHEELSET_NAMES,
@@ -139,6 +141,7 @@ class RigModel(RigViews):
         self._rig = np.array(
             [*self._ws_ref.ravel(), p.roller_inertia, p.gravity, p.roller_weight[2], *unbalance]
         )
+        self._buffers = self._pack_buffers()
         self._outputs_of: int | None = None  # the step count of the state an outside evaluation holds
         self._reuse_contact = False
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
@@ -242,15 +245,13 @@ class RigModel(RigViews):
     def _evaluate(self, q: np.ndarray, v: np.ndarray, compute_contact: bool = True) -> None:
         """Everything of state ``(q, v)`` into the output buffers (:mod:`.kernel`, this package's)."""
         start = time.perf_counter()
-        while True:
-            status = self._kernel(
-                q, v, self._index, self._rig, self._torques, self.contact.kernel_args, compute_contact,
-                self._state, self._rotation, self._body, self._pairs, self._count, self._values,
-                self._loads, self._support, self._health, self._object,
-            )  # fmt: skip
-            if status != pairs_kernel.RIG_CAPACITY:
-                break
+        status = self._kernel(q, v, compute_contact, self._buffers)
+        if status == pairs_kernel.RIG_CAPACITY:  # more contacts in a pair than the rows hold: grow
             self._values = np.zeros((len(PAIRS), 2 * int(self._count.max()), force_kernel.N_WRENCH_OUT))
+            self._buffers = self._pack_buffers()
+            status = self._kernel(q, v, compute_contact, self._buffers)
+            if status == pairs_kernel.RIG_CAPACITY:
+                raise RuntimeError("rig evaluation: the grown contact rows were not taken")
         if compute_contact:
             self.contact.calls += 1
             self.contact.seconds += time.perf_counter() - start
@@ -263,6 +264,26 @@ class RigModel(RigViews):
         if self._failure is not None:
             self._loads[:] = 0.0
             self._object[-1][:] = 0.0  # the force object's generalized forces
+
+    def _pack_buffers(self) -> EvaluationBuffers | SimpleNamespace:
+        """Every array of the evaluation but the state, as the one object the kernel takes
+        (:mod:`.evaluation_buffers`: the same arrays, not copies)."""
+        return evaluation_buffers(
+            index=self._index,
+            rig=self._rig,
+            torques=self._torques,
+            contact=self.contact.kernel_args,
+            state=self._state,
+            rotation=self._rotation,
+            body=self._body,
+            pairs=self._pairs,
+            count=self._count,
+            values=self._values,
+            loads=self._loads,
+            support=self._support,
+            health=self._health,
+            force_object=self._object,
+        )
 
     def _current(self) -> tuple[np.ndarray, np.ndarray]:
         sd = self.mbs.systemData
