@@ -8,8 +8,9 @@ kept):
 * ``full``: as in a run (the fused kernel at every solver evaluation);
 * ``no kernel``: the evaluation replaced by a no-op (the loads keep their last values): Exudyn's
   solver, the seven load callbacks, the state reads and the step hook;
-* ``no kernel, no state reads``: also without the two ``GetODE2Coordinates`` calls per
-  evaluation: Exudyn and the callbacks alone;
+* ``no kernel, no state reads``: also without reading the state (the model reads it through
+  views of Exudyn's vectors, taken once per solve, so this differs from the previous case by the
+  Python call alone): Exudyn and the callbacks alone;
 * ``... no suspensions``: also without the suspensions' linear spring-dampers (the builder's
   ``cartesian_springs`` and ``rigid_springs`` made empty): what they cost, computed where
   ``solver.springs`` puts them (the force object's kernel by default, else Exudyn's connectors;

@@ -1,9 +1,12 @@
-"""The rig evaluation's arrays as one structure (:mod:`rollerrig.rig_model.exudyn_rig.evaluation_buffers`):
-the compiled evaluation writes into the model's own arrays, also after the contact rows' buffer
-grew (the structure is rebuilt on the new buffer), and a wrong set of names is refused."""
+"""The rig evaluation without copies: its arrays as one structure
+(:mod:`rollerrig.rig_model.exudyn_rig.evaluation_buffers`), into which the compiled evaluation writes
+the model's own arrays, also after the contact rows' buffer grew (the structure is rebuilt on the
+new buffer), a wrong set of names refused; and the state it reads as views of Exudyn's vectors,
+which hold what Exudyn's copies hold at every evaluation of a run."""
 
 from __future__ import annotations
 
+import exudyn as exu
 import numpy as np
 import pytest
 
@@ -60,3 +63,25 @@ def test_a_wrong_set_of_names_is_refused() -> None:
         evaluation_buffers(**arrays)
     with pytest.raises(TypeError, match=r"unknown \['load'\]"):
         evaluation_buffers(**arrays, loads=np.zeros(1), load=np.zeros(1))
+
+
+def test_state_views_hold_the_state_exudyn_evaluates(model: RigModel) -> None:
+    """At every evaluation of three advances (the solver's stages, the sensors' reads between
+    them), the views the model evaluates are what Exudyn's copies of its current state hold."""
+    sd, current = model.mbs.systemData, exu.ConfigurationType.Current
+    evaluate, seen = model._evaluate, []
+
+    def checked(q: np.ndarray, v: np.ndarray, compute_contact: bool = True) -> None:
+        np.testing.assert_array_equal(q, sd.GetODE2Coordinates(current))
+        np.testing.assert_array_equal(v, sd.GetODE2Coordinates_t(current))
+        seen.append(q[model.system.roller_ode2[0]])  # the roller angle moves from stage to stage
+        evaluate(q, v, compute_contact)
+
+    model._evaluate = checked
+    try:
+        for _ in range(3):
+            model.advance(model.time + 0.005, lambda t: None)
+            model.measure()
+    finally:
+        model._evaluate = evaluate
+    assert len(seen) >= 3 * 10 * 3 and len(set(seen)) > len(seen) // 2

@@ -66,7 +66,7 @@ def test_the_object_s_springs_give_exudyn_s_forces(disturbances: dict[str, float
     carried = [s.name for s in (*with_object.system.object_springs, *with_object.system.object_rigid_springs)]
     assert len(carried) == 9 and _linear_connectors(with_object) == []
     assert sorted(_linear_connectors(with_connectors)) == sorted(carried)
-    q0, v0 = with_connectors._current()
+    q0, v0 = (a.copy() for a in with_connectors._current())
     rotation = np.zeros(q0.size, dtype=bool)
     for k in (
         *with_object.system.wheelset_ode2,

@@ -62,8 +62,7 @@ class ForceObject:
 
     def __call__(self, mbs: object, t: float, item: int, q: list, q_t: list) -> np.ndarray:
         """Exudyn's call: its arguments (Python lists of the object's coordinates) are not used,
-        the model reads the state as numpy arrays once (two state reads, about as cheap as
-        converting the lists)."""
+        the model evaluates the whole state through views of Exudyn's vectors."""
         self._evaluate_loads()
         return self._generalized
 

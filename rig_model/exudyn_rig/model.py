@@ -142,6 +142,7 @@ class RigModel(RigViews):
             [*self._ws_ref.ravel(), p.roller_inertia, p.gravity, p.roller_weight[2], *unbalance]
         )
         self._buffers = self._pack_buffers()
+        self._bind_state_views()
         self._outputs_of: int | None = None  # the step count of the state an outside evaluation holds
         self._reuse_contact = False
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
@@ -209,6 +210,7 @@ class RigModel(RigViews):
             return
         self._pre_step_hook = pre_step
         self._stop = False
+        self._bind_state_views()
         ti = self._settings.timeIntegration
         ti.startTime = self.time
         ti.endTime = t_end
@@ -286,10 +288,19 @@ class RigModel(RigViews):
         )
 
     def _current(self) -> tuple[np.ndarray, np.ndarray]:
-        sd = self.mbs.systemData
-        return (
-            sd.GetODE2Coordinates(exu.ConfigurationType.Current),
-            sd.GetODE2Coordinates_t(exu.ConfigurationType.Current),
+        """The current ODE2 coordinates and velocities: views of Exudyn's own vectors, which the
+        solver overwrites at every stage (copy what is to be kept)."""
+        return self._state_views
+
+    def _bind_state_views(self) -> None:
+        """Views of Exudyn's current ODE2 coordinates and velocities (``copy=False``: two copies
+        per evaluation cost 1.75 us of each, 14 us per simulated ms, engine_floor.py). Exudyn keeps
+        these vectors where they are as long as the system is not assembled again (the model
+        assembles it once); taken again before every solve all the same."""
+        sd, current = self.mbs.systemData, exu.ConfigurationType.Current
+        self._state_views = (
+            sd.GetODE2Coordinates(current, copy=False),
+            sd.GetODE2Coordinates_t(current, copy=False),
         )
 
     def _evaluate_current(self) -> None:
