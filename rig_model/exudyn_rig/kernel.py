@@ -155,7 +155,7 @@ def rig_evaluate(q: np.ndarray, v: np.ndarray, compute_contact: bool, buffers: E
     return status
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def generalized_forces(
     q: np.ndarray, v: np.ndarray, nodes: np.ndarray, reference: np.ndarray, rotation: np.ndarray,
     loads: np.ndarray, springs: tuple, rotations: np.ndarray, out: np.ndarray,

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rotation_from_vector(x: float, y: float, z: float, out: np.ndarray) -> None:
     """Rotation matrix of the rotation vector ``(x, y, z)`` (Rodrigues) into ``out`` (3, 3)."""
     angle = math.sqrt(x * x + y * y + z * z)

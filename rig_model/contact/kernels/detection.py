@@ -129,7 +129,7 @@ def pack_pieces(pieces: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]]) -
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def profile_eval(prof: np.ndarray, y: float) -> tuple[float, float, float]:
     """``(w, w', w'')`` at ``y`` of a packed profile (what ``Profile.eval`` gives)."""
     kind = int(prof[0])
@@ -153,7 +153,7 @@ def profile_eval(prof: np.ndarray, y: float) -> tuple[float, float, float]:
     return ((c3 * t + c2) * t + c1) * t + c0, ((c3x3 * t + c2x2) * t + c1) * scale, c3x6 * t + c2x2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _spline_interval(prof: np.ndarray, i_br: int, n_br: int, u: float) -> int:
     """``bisect_right`` of ``u`` on the ``n_br`` interior breakpoints at ``prof[i_br:]``: the
     number of them at or below ``u`` (``n_br`` for NaN), found from the bucket table after the
@@ -172,7 +172,7 @@ def _spline_interval(prof: np.ndarray, i_br: int, n_br: int, u: float) -> int:
     return j
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _bucket_interval(keys: np.ndarray, start: np.ndarray, inv_dk: float, x: float) -> int:
     """The ``j`` with ``keys[j] <= x < keys[j + 1]`` for ``keys[0] <= x < keys[-1]``: from the
     bucket table ``start`` of :func:`pack_pieces` (``inv_dk = start.size / (keys[-1] - keys[0])``)
@@ -185,7 +185,7 @@ def _bucket_interval(keys: np.ndarray, start: np.ndarray, inv_dk: float, x: floa
     return j
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _count_at_or_below(keys: np.ndarray, start: np.ndarray, x: float) -> int:
     """``bisect_right(keys, x)`` (``keys.size`` for NaN) from the bucket table ``start`` of
     :func:`pack_pieces` (:func:`_bucket_interval`)."""
@@ -197,7 +197,7 @@ def _count_at_or_below(keys: np.ndarray, start: np.ndarray, x: float) -> int:
     return _bucket_interval(keys, start, start.size / (keys[m - 1] - keys[0]), x) + 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, out: np.ndarray) -> None:
     """``out = np.interp(x, xp, fp)`` (same formula and end clamping; NaN stays NaN). The
     interval is found from ``start`` (:func:`pack_pieces`: for ``nb`` equal buckets of
@@ -229,7 +229,7 @@ def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, ou
         out[i] = res
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple:
     """Wheel normal line at ``y_w`` on branch ``sg`` of eq (9); ``ok`` False where the branch is
     not real or not a lower-half contact (``s > 0`` and ``N_z < 0`` are required).
@@ -262,7 +262,7 @@ def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple:
     return True, xw, s, nx, ny, nz, h, ny / h, qy - qz * ny / nz, qx, qz, w, wp, wpp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _roller_at(
     roller: np.ndarray,
     curved: bool,
@@ -295,7 +295,7 @@ def _roller_at(
     return yr, f, inside
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _eval(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr, yw: float, sg: float, pose: Arr
 ) -> tuple:
@@ -308,7 +308,7 @@ def _eval(
     return ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp, yr, f, inside
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _f(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr, yw: float, sg: float, pose: Arr
 ) -> tuple[bool, float]:
@@ -316,7 +316,7 @@ def _f(
     return st[0], st[15]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _refine(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
@@ -356,7 +356,7 @@ def _refine(
     return False, x1, st
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _contact(
     roller: Arr, yw: float, st: tuple, pose: Arr, max_penetration: float, sg: float, out_row: Arr
 ) -> bool:
@@ -403,7 +403,7 @@ def _contact(
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _split_tangency(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     a: float, b: float, c: float, fa: float, fb: float, fc: float, sg: float, pose: Arr,
@@ -494,7 +494,7 @@ def _piece(pieces: Arr, o: int) -> tuple:
     return curved, keys, ys, gtab, start, o + 2 + 4 * m
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def wheel_frame(rotation: Arr, out: Arr) -> None:
     """Rotation wheel frame -> roller frame without the spin (fills ``out`` (3, 3)): columns
     ``(e_x, e_y, e_z)`` with ``e_y`` the axle direction (column 1 of the wheelset ``rotation``),
@@ -568,7 +568,7 @@ def pack_bounds(wheel: Profile, wheel_y: np.ndarray, roller: Profile, bin_width:
     return np.concatenate([head, table.ravel(), [table[0].max()]])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _roller_max(bounds: Arr, base: int, lo: float, hi: float) -> float:
     """Upper bound of the roller radius over the lateral range ``[lo, hi]`` [m] (roller frame)
     from the sparse table at ``bounds[base:]``; ``-inf`` when the range misses the roller."""
@@ -588,7 +588,7 @@ def _roller_max(bounds: Arr, base: int, lo: float, hi: float) -> float:
     return max(a, b)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _gap_window(pose: Arr, grid: Arr, bounds: Arr, max_penetration: float) -> tuple[int, int]:
     """The grid points ``k_lo <= k < k_hi`` that can hold an accepted contact, by a lower bound
     of the gap on each block of ``GAP_BLOCK`` intervals of the wheel grid.
@@ -649,7 +649,7 @@ def _gap_window(pose: Arr, grid: Arr, bounds: Arr, max_penetration: float) -> tu
     return max(k_first - GAP_WINDOW_MARGIN, 0), min(k_last + 2 + GAP_WINDOW_MARGIN, n)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _grid_lines(
     pose: Arr, grid: Arr, slope: Arr, y_axis: Arr, k_lo: int, k_hi: int
 ) -> tuple[int, int, int, int]:
@@ -705,7 +705,7 @@ def _grid_lines(
     return lo_0, hi_0, lo_1, hi_1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _piece_values(
     slope: Arr, y_axis: Arr, curved: bool, keys: Arr, gtab: Arr, start: Arr,
     f: Arr, inside: Arr, key: Arr, g: Arr, span: tuple,
@@ -720,7 +720,9 @@ def _piece_values(
     k_first, k_last = keys[0], keys[keys.size - 1]
     for bi in range(2):
         k_lo, k_hi = span[2 * bi], span[2 * bi + 1]
-        key[bi, k_lo:k_hi] = slope[bi, k_lo:k_hi] if curved else y_axis[bi, k_lo:k_hi]
+        table_variable = slope if curved else y_axis
+        for k in range(k_lo, k_hi):
+            key[bi, k] = table_variable[bi, k]
         _interp(key[bi, k_lo:k_hi], keys, gtab, start, g[k_lo:k_hi])  # clamped at the piece ends
         for k in range(k_lo, k_hi):
             f[bi, k] = y_axis[bi, k] - g[k] if curved else slope[bi, k] - g[k]
@@ -763,7 +765,7 @@ def f_exact(
     return _f(wheel, roller, curved, keys, ys, start, y_w, 1.0 if branch == 0 else -1.0, _pose(R, O))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _sign_changes(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
     """Brackets of sign changes of the grid values ``f`` (2, n) on the span of each branch
     (NaN: none; across a piece end only the inside part counts) into ``cand`` as ``b n + k``
@@ -778,7 +780,7 @@ def _sign_changes(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
     return n_cand
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _near_tangencies(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
     """Near-tangent triples ``k, k + 1, k + 2`` of the grid values ``f`` (2, n): a grid minimum of
     ``|F|`` far below its variation there (``TANGENCY_RATIO``), so a pair of roots may sit between

@@ -40,14 +40,14 @@ WRENCH_OK, WRENCH_NOT_FINITE, WRENCH_OUT_OF_RANGE, WRENCH_BAD_SHAPE = 0, 1, 2, 3
 KALKER_HALF = 120
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def curvature_sums(kw_long: float, kw_lat: float, kr_long: float, kr_lat: float) -> tuple[float, float]:
     """Relative curvature sums ``(A, B)`` [1/m]: ``A = (k_wl + k_rl)/2`` (both rolling radii
     count on a roller), ``B = (k_wt + k_rt)/2``."""
     return 0.5 * (kw_long + kr_long), 0.5 * (kw_lat + kr_lat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hertz_in_range(A: float, B: float, min_curvature_ratio: float) -> bool:  # noqa: N803
     """Both curvature sums positive and finite, ratio ``min/max`` in ``[min_ratio, 1]``."""
     if not (A > 0.0 and B > 0.0 and math.isfinite(A) and math.isfinite(B)):
@@ -56,7 +56,7 @@ def hertz_in_range(A: float, B: float, min_curvature_ratio: float) -> bool:  # n
     return min_curvature_ratio <= ratio and ratio <= 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hertz_log_shape(table: Arr, ratio: float) -> tuple[float, float, float]:
     """Spline values ``ln m, ln n, ln kappa`` of the Hertz shape at the curvature ratio."""
     t0, inv_h, h, last = table[0], table[1], table[2], int(table[3]) - 1
@@ -70,7 +70,7 @@ def hertz_log_shape(table: Arr, ratio: float) -> tuple[float, float, float]:
     return ln_m, ln_n, ln_kappa
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def hertz_patch(table: Arr, A: float, B: float, depth: float, e_star: float) -> tuple[float, float, float]:  # noqa: N803
     """``(k_h, a, b)``: Hertz stiffness [N/m^1.5] and semi-axes [m] (``a`` along rolling x) for
     the approach ``depth`` [m], ``major = m_h sqrt(depth / (r_delta (A + B)))`` with
@@ -86,7 +86,7 @@ def hertz_patch(table: Arr, A: float, B: float, depth: float, e_star: float) -> 
     return kappa * e_star / math.sqrt(apb), a, b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def normal_force(penetration: float, normal_velocity: float, stiffness: float, damping: float) -> float:
     """Eq. (13): ``N = k_h |p_n|^(3/2) - k_v v_n``, clipped to ``N >= 0`` (never pulling); zero
     without overlap (``p_n >= 0``)."""
@@ -96,7 +96,7 @@ def normal_force(penetration: float, normal_velocity: float, stiffness: float, d
     return force if force > 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _kalker_interpolate(table: Arr, base: int, g: float, w0: float, w1: float, w2: float, k: int) -> float:
     """Coefficient ``k`` (C11, C22, C23, C33) of one table half at ``g``: linear in ``g`` at each
     ``nu`` node, then the parabola in ``nu`` through the three nodes fitted to ``1/C``."""
@@ -113,7 +113,7 @@ def _kalker_interpolate(table: Arr, base: int, g: float, w0: float, w1: float, w
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def kalker_coefficients(table: Arr, a_over_b: float, nu: float) -> tuple[float, float, float, float]:
     """Kalker's ``(C11, C22, C23, C33)`` for ``a/b > 0`` and ``0 <= nu <= 0.5`` (see
     :mod:`rollerrig.rig_model.contact.kalker`): table interpolation for ``g = min(a/b, b/a) >= 0.1``,
@@ -145,7 +145,7 @@ def kalker_coefficients(table: Arr, a_over_b: float, nu: float) -> tuple[float, 
     return c11, c22, c23, c33
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def creep_coefficients(
     table: Arr, a: float, b: float, shear_modulus: float, nu: float
 ) -> tuple[float, float, float, float]:
@@ -158,7 +158,7 @@ def creep_coefficients(
     return gc2 * c11, gc2 * c22, gc2 * cc * c23, gc2 * c2 * c33
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def she_saturation(linear_resultant: float, saturation_force: float) -> float:
     """Shen-Hedrick-Elkins factor ``eps`` of eq. (15) for ``|T*|`` and ``T_s = mu N`` [N]:
     ``eps |T*| = T_s (1 - (1 - u/3)^3)`` for ``u = |T*|/T_s <= 3``, ``= T_s`` beyond."""
@@ -173,7 +173,7 @@ _VEC = float64[:]
 _WRENCH_SIGNATURE = void(float64[::1], *(_VEC,) * 11, *(float64,) * 11, float64[::1], float64[::1], float64)
 
 
-@njit(_WRENCH_SIGNATURE, cache=True, error_model="numpy")
+@njit(_WRENCH_SIGNATURE, cache=True, error_model="numpy", _nrt=False)
 def wrench_into(
     out: np.ndarray,
     p_wheel: np.ndarray,

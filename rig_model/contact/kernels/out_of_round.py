@@ -48,7 +48,7 @@ Arr = np.ndarray
 radius_deviation = njit(cache=True, error_model="numpy")(out_of_round.radius_deviation)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def deviate_contact(
     row: Arr, wheel_origin: Arr, rotation: Arr, roller_angle: float, wheel_spin: float, roller_spin: float,
     wheel_geometry: Arr, roller_geometry: Arr,

@@ -56,7 +56,7 @@ BRACKET_GROWTH = 8.0
 BRACKET_MAX_STEPS = 2.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _cell(table: Arr, R: Arr, O: Arr) -> tuple[int, float, float, float]:  # noqa: E741, N803
     """Index of the cell's lowest node and the fractions of the pose in it; ``-1`` when the pose
     is outside the table."""
@@ -74,7 +74,7 @@ def _cell(table: Arr, R: Arr, O: Arr) -> tuple[int, float, float, float]:  # noq
     return (iu * n_ax + iv) * n_az + iw, u - iu, v - iv, w - iw
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _regular(table: Arr, node: int) -> int:
     """The root count of the cell at ``node`` when it is regular (its eight corners hold the same
     roots, :func:`rollerrig.rig_model.contact.geometry_table.build_geometry_table`), else -1."""
@@ -82,7 +82,7 @@ def _regular(table: Arr, node: int) -> int:
     return int(table[base + 1]) if table[base] == 1.0 else -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _interpolated(table: Arr, node: int, fu: float, fv: float, fw: float, col: int) -> float:
     """Trilinear interpolation of value ``col`` (offset in a node) over the cell at ``node``."""
     n_ax, n_az = int(table[1]), int(table[2])
