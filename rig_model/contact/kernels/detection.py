@@ -230,7 +230,7 @@ def _interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, start: np.ndarray, ou
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple:
+def _line(wheel: np.ndarray, yw: float, sg: float, pose: np.ndarray) -> tuple[bool | float, ...]:
     """Wheel normal line at ``y_w`` on branch ``sg`` of eq (9); ``ok`` False where the branch is
     not real or not a lower-half contact (``s > 0`` and ``N_z < 0`` are required).
 
@@ -298,7 +298,7 @@ def _roller_at(
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _eval(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr, yw: float, sg: float, pose: Arr
-) -> tuple:
+) -> tuple[bool | float, ...]:
     """Exact evaluation at ``y_w``: the line of :func:`_line` followed by ``(y_r, F, inside)``;
     ``ok`` False where there is no line."""
     ok, xw, s, nx, ny, nz, h, slope, y_axis, qx, qz, w, wp, wpp = _line(wheel, yw, sg, pose)
@@ -320,7 +320,7 @@ def _f(
 def _refine(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
-) -> tuple:  # fmt: skip
+) -> tuple[bool, float, tuple[bool | float, ...]]:  # fmt: skip
     """Safeguarded secant on ``[lo, hi]`` (grid values ``flo``, ``fhi`` of opposite sign); returns
     ``(ok, y_w, state of _eval)`` with the last exact evaluation, whose step was below
     ``ROOT_XTOL``; not ok if the first (interpolated) point is farther from contact than
