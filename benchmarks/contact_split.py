@@ -128,8 +128,8 @@ def _detect_stage(stage, rotations, origins, sides, wheels, rollers, grids, piec
                 rotations[j], origins[j], wheel, roller, grid, piece_data, bound, max_pen, work, tables[s]
             )[1]
             continue
-        slope, y_axis, f, inside, key, g, cand, found, pose_buffer, _, _ = work
-        pose = detection._pose_into(rotations[j], origins[j], pose_buffer)
+        slope, y_axis, f, inside, key, g, cand, found, pose, _, _ = work
+        detection._pose_into(rotations[j], origins[j], pose)
         k_lo, k_hi = detection._gap_window(pose, grid, bound, max_pen)
         total += k_hi
         if stage == 0 or k_hi <= k_lo:
@@ -148,7 +148,7 @@ def _detect_stage(stage, rotations, origins, sides, wheels, rollers, grids, piec
                 total += detection._piece_contacts(
                     wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_pen, cand, found,
                     0, span,
-                )[1]  # fmt: skip
+                )  # fmt: skip
         total += f[1, k_lo]
     return total
 

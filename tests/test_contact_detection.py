@@ -29,6 +29,7 @@ from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
 from rollerrig.rig_model.contact import ContactDetector, ContactPoint, detect_contacts
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
 from rollerrig.rig_model.profiles import (
     CircularCrown,
     Cone,
@@ -364,6 +365,22 @@ def test_two_contacts_on_one_wheel() -> None:
     # near-contacts with a positive gap are returned on request only
     near = detect_contacts(wheel, roller, np.eye(3), np.array([0.0, 0.0, z_high]), max_penetration_check=1e-3)
     assert len(near) == 2 and max(c.penetration for c in near) > 0.0
+
+
+def test_more_contacts_than_the_scratch_keeps() -> None:
+    """``detect_into`` on scratch rows for one contact (``detection.with_rows``) finds both crests
+    of the two-bump wheel: it runs again on rows of its own, which hold what ``detect`` finds with
+    the full scratch, row for row."""
+    det = ContactDetector(TwoBumps(), Cylinder(R_ROLLER))
+    heights = [float(det.wheel.w(c)) for c, _, _ in TwoBumps().bumps]
+    origin = np.array([0.0, 0.0, R_ROLLER + min(heights) - 5e-6])
+    a = det.kernel_args
+    full = detection_kernel.detect(np.eye(3), origin, *a, 0.0)
+    work = detection_kernel.with_rows(detection_kernel.workspace(a.grid.shape[1]), 1)
+    assert detection_kernel.capacity(work[7]) == 1 and full.shape[0] == 2
+    rows, n = detection_kernel.detect_into(np.eye(3), origin, *a, 0.0, work)
+    assert n == 2 and rows is not work[7]
+    np.testing.assert_array_equal(rows[:n], full)
 
 
 def test_sign_change_without_a_root_is_rejected() -> None:

@@ -26,6 +26,7 @@ from rollerrig.rig_model.contact import (
     pair_wrench,
     wheel_frame_rotation,
 )
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
 from rollerrig.rig_model.profiles import Mirrored, build_profile
 
 CFG = load_rig_model()
@@ -249,3 +250,21 @@ def test_rejected_state_names_the_argument(states: list[tuple[np.ndarray, ...]])
     velocity[0, 0] = np.nan
     with pytest.raises(ValueError, match=r"velocity must be finite"):
         FUSED.evaluate(state[0], state[1], velocity, *state[3:])
+
+
+def test_pairs_with_more_contacts_than_the_detection_scratch_keeps(
+    states: list[tuple[np.ndarray, ...]],
+) -> None:
+    """The detection's scratch keeps ``detection.CAPACITY`` contact rows; a pair with more makes
+    the pair kernel run the detection again on rows of its own (``detection.detect_into``). With
+    no rows kept in the scratch, every contact takes that path, and the multi-point states must
+    give the same loads and contacts as with the full scratch."""
+    multi = [s for s in states if max(FUSED.evaluate(*s).contact_count) >= 2][:5]
+    assert multi
+    rc = rig_contact()
+    args = list(rc.kernel_args)
+    args[9] = tuple(detection_kernel.with_rows(work, 0) for work in args[9])
+    rc.kernel_args = tuple(args)
+    assert all(detection_kernel.capacity(work[7]) == 0 for work in rc.kernel_args[9])
+    for state in multi:
+        assert_same(rc.evaluate(*state), FUSED.evaluate(*state))

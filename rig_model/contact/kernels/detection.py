@@ -76,6 +76,8 @@ GAP_TOL = 1e-7
 #: Sub-samples per interval when the pose-independent profile maxima are tabulated.
 BOUND_SUBSAMPLES = 16
 
+#: Contacts per pair that the scratch of :func:`workspace` keeps (more: rows of their own).
+CAPACITY = 4
 #: Columns of a contact row returned by :func:`detect` (roller frame, see ContactPoint).
 COL_P_WHEEL, COL_P_ROLLER, COL_NORMAL, COL_TANGENT_LONG, COL_TANGENT_LAT = 0, 3, 6, 9, 12
 COL_PENETRATION, COL_X_W, COL_Y_W, COL_X_R, COL_Y_R = 15, 16, 17, 18, 19
@@ -439,36 +441,49 @@ def _split_tangency(
     return False, 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _add(
     wheel: Arr, roller: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     lo: float, hi: float, flo: float, fhi: float, sg: float, pose: Arr, prune_gap: float,
     max_pen: float, found: Arr, n_found: int,
-) -> tuple[Arr, int]:  # fmt: skip
-    """Refine one bracket, test the contact and append it to ``found`` unless a duplicate
-    (``MERGE_DISTANCE``); returns ``(found, n_found)`` (``found`` grows by doubling)."""
+) -> int:  # fmt: skip
+    """Refine one bracket, test the contact and append it to the rows ``found`` unless a duplicate
+    (``MERGE_DISTANCE``); returns the new count. ``found`` holds ``capacity(found)`` rows and a
+    last one of scratch: a contact beyond the capacity is tested there and counted, not kept (the
+    count then exceeds the capacity, and :func:`detect_into` runs again on more rows)."""
     ok, yw, st = _refine(wheel, roller, curved, keys, ys, start, lo, hi, flo, fhi, sg, pose, prune_gap)
     if not ok:
-        return found, n_found
-    if n_found == found.shape[0]:
-        bigger = np.empty((2 * found.shape[0], found.shape[1]))
-        bigger[:n_found] = found
-        found = bigger
-    row = found[n_found]
+        return n_found
+    kept = min(n_found, capacity(found))
+    row = found[kept]
     if not _contact(roller, yw, st, pose, max_pen, sg, row):
-        return found, n_found
-    for q in range(n_found):
+        return n_found
+    for q in range(kept):
         d = math.sqrt((row[0] - found[q, 0]) ** 2 + (row[1] - found[q, 1]) ** 2 + (row[2] - found[q, 2]) ** 2)
         if d < MERGE_DISTANCE:
-            return found, n_found  # multiplicity > 1: one contact
-    return found, n_found + 1
+            return n_found  # multiplicity > 1: one contact
+    return n_found + 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def capacity(found: Arr) -> int:
+    """The contact rows ``found`` can keep: all but its last, the scratch of :func:`_add`."""
+    return found.shape[0] - 1
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _mark_piece(found: Arr, n_before: int, n_found: int, piece: int) -> None:
+    """``COL_PIECE`` of the kept rows ``n_before <= q < n_found``."""
+    for q in range(n_before, min(n_found, capacity(found))):
+        found[q, COL_PIECE] = piece
 
 
 @njit(cache=True, error_model="numpy")
 def workspace(n: int) -> tuple:
     """Scratch arrays of one detection on a wheel grid of ``n`` points: ``(slope, y_axis, f,
-    inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64, the contact rows (4, N_COLS),
-    which :func:`detect_into` grows when a pose has more contacts, the 12 pose values
+    inside, key)`` (2, n), ``g`` (n,), candidates (2 n,) int64, the contact rows
+    (``CAPACITY + 1``, N_COLS: :func:`capacity` of them kept, :func:`detect_into` runs again on more
+    rows when a pose has more contacts), the 12 pose values
     (:func:`_pose_into`) and (3, 3) plus six 3-vectors for the caller's wheel frame and motions
     (:func:`rollerrig.rig_model.contact.kernels.pairs.rig_pairs`), and two counters: detections
     served by a geometry table, detections that ran the scan
@@ -476,15 +491,16 @@ def workspace(n: int) -> tuple:
     window of a detection are left as they were."""
     return (
         np.empty((2, n)), np.empty((2, n)), np.empty((2, n)), np.empty((2, n), dtype=np.bool_),
-        np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((4, N_COLS)),
+        np.empty((2, n)), np.empty(n), np.empty(2 * n, dtype=np.int64), np.empty((CAPACITY + 1, N_COLS)),
         np.empty(12), np.zeros((9, 3)), np.zeros(2),
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _piece(pieces: Arr, o: int) -> tuple:
     """The roller piece stored at offset ``o`` of packed ``pieces``: ``(curved, keys, ys, g_tab,
-    start, offset of the next piece)``."""
+    start, offset of the next piece)``. Inlined where it is used: it returns views, which may not
+    cross a call into or out of the uncounted kernels (``tests/test_kernel_reference_counting.py``)."""
     curved = pieces[o] != 0.0
     m = int(pieces[o + 1])
     keys = pieces[o + 2 : o + 2 + m]
@@ -508,29 +524,30 @@ def wheel_frame(rotation: Arr, out: Arr) -> None:
     out[2, 0], out[2, 1], out[2, 2] = 0.0, yz, xx * yy - xy * yx
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def piece_at(pieces: Arr, index: int) -> tuple:
-    """The roller piece ``index`` of packed ``pieces`` (:func:`_piece`'s tuple)."""
+    """The roller piece ``index`` of packed ``pieces`` (:func:`_piece`'s tuple; inlined, as it)."""
     o = 1
     for _ in range(index):
         o = _piece(pieces, o)[5]
     return _piece(pieces, o)
 
 
-@njit(cache=True, error_model="numpy")
-def _pose_into(R: Arr, O: Arr, pose: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
-    """The 12 pose values into ``pose``: ``R`` row-major, then ``O``; returns ``pose``."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _pose_into(R: Arr, O: Arr, pose: Arr) -> None:  # noqa: E741, N803 (the paper's R and O)
+    """The 12 pose values into ``pose``: ``R`` row-major, then ``O``."""
     for i in range(3):
         for j in range(3):
             pose[3 * i + j] = R[i, j]
         pose[9 + i] = O[i]
-    return pose
 
 
 @njit(cache=True, error_model="numpy")
 def _pose(R: Arr, O: Arr) -> Arr:  # noqa: E741, N803 (the paper's R and O)
     """The 12 pose values (:func:`_pose_into`) in a new array."""
-    return _pose_into(R, O, np.empty(12))
+    pose = np.empty(12)
+    _pose_into(R, O, pose)
+    return pose
 
 
 def _interval_max(values: np.ndarray, second: np.ndarray, sub_step: float) -> np.ndarray:
@@ -799,16 +816,16 @@ def _near_tangencies(f: Arr, inside: Arr, span: tuple, cand: Arr) -> int:
     return n_cand
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _piece_contacts(
     wheel: Arr, roller: Arr, grid: Arr, curved: bool, keys: Arr, ys: Arr, start: Arr,
     f: Arr, inside: Arr, key: Arr, pose: Arr, max_penetration: float, cand: Arr, found: Arr, n_found: int,
     span: tuple,
-) -> tuple[Arr, int]:  # fmt: skip
+) -> int:  # fmt: skip
     """The contacts of one roller piece from its grid values ``f``, ``inside``, ``key`` (2, n) on
     the span ``lo_b <= k < hi_b`` of each branch ``b`` (:func:`_grid_lines`; not read outside
     it): sign-change brackets, then near-tangent ones, each refined, tested and merged into
-    ``found`` (grown by doubling); returns ``(found, n_found)``. ``cand`` (2 n,) is scratch."""
+    ``found`` (:func:`_add`); returns the new count. ``cand`` (2 n,) is scratch."""
     y = grid[0]
     n = y.size
     prune_gap = max_penetration + PRUNE_STEPS * (y[1] - y[0])
@@ -835,7 +852,7 @@ def _piece_contacts(
                     lo, hi, flo, fhi = y_in, y_end, f_in, f_end
                 else:
                     lo, hi, flo, fhi = y_end, y_in, f_end, f_in
-        found, n_found = _add(
+        n_found = _add(
             wheel, roller, curved, keys, ys, start, lo, hi, flo, fhi, sg, pose, prune_gap,
             max_penetration, found, n_found,
         )  # fmt: skip
@@ -848,15 +865,64 @@ def _piece_contacts(
             wheel, roller, curved, keys, ys, start, y[k], y[k + 1], y[k + 2], fa, fm, fc, sg, pose
         )
         if split:
-            found, n_found = _add(
+            n_found = _add(
                 wheel, roller, curved, keys, ys, start, y[k], x, fa, fx, sg, pose, prune_gap,
                 max_penetration, found, n_found,
             )  # fmt: skip
-            found, n_found = _add(
+            n_found = _add(
                 wheel, roller, curved, keys, ys, start, x, y[k + 2], fx, fc, sg, pose, prune_gap,
                 max_penetration, found, n_found,
             )  # fmt: skip
-    return found, n_found
+    return n_found
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def detect_count(
+    R: np.ndarray,  # noqa: N803 (the paper's R)
+    O: np.ndarray,  # noqa: E741, N803 (the paper's O)
+    wheel: np.ndarray,
+    roller: np.ndarray,
+    grid: np.ndarray,
+    pieces: np.ndarray,
+    bounds: np.ndarray,
+    max_penetration: float,
+    work: tuple,
+) -> int:
+    """The number of accepted contacts for the pose ``R`` (3, 3), ``O`` (3,), their rows in the
+    contact rows of the scratch ``work`` (:func:`workspace`): the first ``count`` rows of
+    ``N_COLS`` values (``COL_*``), piece by piece, sign-change brackets before near-tangent ones,
+    in grid order (the caller sorts them by ``y_w``); a count above :func:`capacity` of those
+    rows: not all kept (:func:`detect_into` then runs it again on more rows). The grid is evaluated
+    on the window of the gap bound (:func:`_gap_window`, ``bounds`` of :func:`pack_bounds`).
+    Compiled without reference counting, as the kernels it calls: it returns no array."""
+    slope, y_axis, f, inside, key, g, cand, found, pose, _, _ = work
+    _pose_into(R, O, pose)
+    k_lo, k_hi = _gap_window(pose, grid, bounds, max_penetration)
+    if k_hi <= k_lo:
+        return 0
+    span = _grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
+    n_found = 0
+    o = 1
+    for p in range(int(pieces[0])):
+        curved, keys, ys, gtab, start, o = _piece(pieces, o)
+        _piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, span)
+        n_before = n_found
+        n_found = _piece_contacts(
+            wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_penetration, cand, found,
+            n_found, span,
+        )  # fmt: skip
+        _mark_piece(found, n_before, n_found, p)
+    return n_found
+
+
+@njit(cache=True, error_model="numpy")
+def with_rows(work: tuple, rows: int) -> tuple:
+    """``work`` (:func:`workspace`) with contact rows of its own for ``rows`` contacts (and the
+    scratch row)."""
+    return (
+        work[0], work[1], work[2], work[3], work[4], work[5], work[6], np.empty((rows + 1, N_COLS)),
+        work[8], work[9], work[10],
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -871,28 +937,14 @@ def detect_into(
     max_penetration: float,
     work: tuple,
 ) -> tuple[np.ndarray, int]:
-    """All accepted contacts for the pose ``R`` (3, 3), ``O`` (3,), in the scratch arrays of
-    :func:`workspace`: ``(rows, count)``, the first ``count`` rows of ``N_COLS`` values
-    (``COL_*``), piece by piece, sign-change brackets before near-tangent ones, in grid order
-    (the caller sorts them by ``y_w``). The grid is evaluated on the window of the gap bound
-    (:func:`_gap_window`, ``bounds`` of :func:`pack_bounds`)."""
-    slope, y_axis, f, inside, key, g, cand, found, pose_buffer, _, _ = work
-    pose = _pose_into(R, O, pose_buffer)
-    k_lo, k_hi = _gap_window(pose, grid, bounds, max_penetration)
-    if k_hi <= k_lo:
-        return found, 0
-    span = _grid_lines(pose, grid, slope, y_axis, k_lo, k_hi)
-    n_found = 0
-    o = 1
-    for p in range(int(pieces[0])):
-        curved, keys, ys, gtab, start, o = _piece(pieces, o)
-        _piece_values(slope, y_axis, curved, keys, gtab, start, f, inside, key, g, span)
-        n_before = n_found
-        found, n_found = _piece_contacts(
-            wheel, roller, grid, curved, keys, ys, start, f, inside, key, pose, max_penetration, cand, found,
-            n_found, span,
-        )  # fmt: skip
-        found[n_before:n_found, COL_PIECE] = p
+    """:func:`detect_count` and its rows: ``(rows, count)``, the scratch's contact rows, or when the
+    pose has more contacts than they keep, rows of their own (the detection run again)."""
+    n_found = detect_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
+    found = work[7]
+    while n_found > capacity(found):
+        bigger = with_rows(work, 2 * n_found)
+        n_found = detect_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, bigger)
+        found = bigger[7]
     return found, n_found
 
 
@@ -930,19 +982,23 @@ def detect_on_grid(
     """:func:`detect` on given grid values ``f``, ``inside``, ``key`` (pieces, 2, n), those of
     :func:`scan` or altered ones (to probe the bracketing and refinement alone)."""
     pose = _pose(R, O)
-    found = np.empty((4, N_COLS))
     cand = np.empty(2 * grid.shape[1], dtype=np.int64)
-    n_found = 0
-    o = 1
-    for p in range(int(pieces[0])):
-        curved, keys, ys, _, start, o = _piece(pieces, o)
-        n_before = n_found
-        found, n_found = _piece_contacts(
-            wheel, roller, grid, curved, keys, ys, start, f[p], inside[p], key[p], pose, max_penetration,
-            cand, found, n_found, (0, grid.shape[1], 0, grid.shape[1]),
-        )  # fmt: skip
-        found[n_before:n_found, COL_PIECE] = p
-    return found[:n_found].copy()
+    rows = CAPACITY
+    while True:
+        found = np.empty((rows + 1, N_COLS))
+        n_found = 0
+        o = 1
+        for p in range(int(pieces[0])):
+            curved, keys, ys, _, start, o = _piece(pieces, o)
+            n_before = n_found
+            n_found = _piece_contacts(
+                wheel, roller, grid, curved, keys, ys, start, f[p], inside[p], key[p], pose, max_penetration,
+                cand, found, n_found, (0, grid.shape[1], 0, grid.shape[1]),
+            )  # fmt: skip
+            _mark_piece(found, n_before, n_found, p)
+        if n_found <= capacity(found):
+            return found[:n_found].copy()
+        rows = 2 * n_found
 
 
 # the profile-kind constants are compiled into these kernels (rollerrig.rig_model.kernel_cache)

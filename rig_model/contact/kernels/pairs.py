@@ -28,11 +28,12 @@ from rollerrig.rig_model.contact.kernels.detection import (
     COL_TANGENT_LAT,
     COL_TANGENT_LONG,
     COL_Y_W,
+    detect_into,
     wheel_frame,
 )
 from rollerrig.rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
 from rollerrig.rig_model.contact.kernels.out_of_round import deviate_contact
-from rollerrig.rig_model.contact.kernels.tabulated import detect_tabulated
+from rollerrig.rig_model.contact.kernels.tabulated import tabulated_count
 
 Arr = np.ndarray
 
@@ -115,10 +116,15 @@ def rig_pairs(
         wheel_velocity[1] = velocity[i, 1] + (wz * lx - wx * lz)
         wheel_velocity[2] = velocity[i, 2] + (wx * ly - wy * lx)
         roller_omega[1] = roller_speed[i]
-        rows, n = detect_tabulated(
+        n = tabulated_count(
             r_wheel, origin, wheels[s], rollers[s], grids[s], pieces[s], bounds[s], max_pen, works[s],
             tables[s],
         )  # fmt: skip
+        rows = works[s][7]
+        if n > detection.capacity(rows):  # more contacts than the scratch keeps: rows of their own
+            rows, n = detect_into(
+                r_wheel, origin, wheels[s], rollers[s], grids[s], pieces[s], bounds[s], max_pen, works[s]
+            )  # fmt: skip
         count_out[k] = n
         if n > capacity:
             status = RIG_CAPACITY

@@ -97,25 +97,26 @@ def _interpolated(table: Arr, node: int, fu: float, fv: float, fw: float, col: i
     return total
 
 
-@njit(cache=True, error_model="numpy")
-def detect_tabulated(
+@njit(cache=True, error_model="numpy", _nrt=False)
+def tabulated_count(
     R: Arr, O: Arr, wheel: Arr, roller: Arr, grid: Arr, pieces: Arr, bounds: Arr,  # noqa: E741, N803
     max_penetration: float, work: tuple, table: Arr,
-) -> tuple[Arr, int]:  # fmt: skip
-    """The accepted contacts of the pose ``R``, ``O`` as
-    :func:`rollerrig.rig_model.contact.kernels.detection.detect_into` returns them (the same
-    rows, in table order: the caller sorts them by ``y_w``), from the table where it holds the
-    pose, else from the exact detection (module docstring)."""
+) -> int:  # fmt: skip
+    """The number of accepted contacts of the pose ``R``, ``O``, their rows in the contact rows of
+    ``work`` as :func:`rollerrig.rig_model.contact.kernels.detection.detect_count` leaves them (the
+    same rows, in table order: the caller sorts them by ``y_w``; a count above the rows'
+    capacity: not all kept), from the table where it holds the pose, else from the exact
+    detection (module docstring). Compiled without reference counting: it returns no array."""
     if table.size == 0:
-        return detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
+        return detection.detect_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
     counters = work[10]
     node, fu, fv, fw = _cell(table, R, O)
     count = _regular(table, node) if node >= 0 else -1
     if count < 0:
         counters[1] += 1.0
-        return detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
-    found = work[7]
-    pose = detection._pose_into(R, O, work[8])
+        return detection.detect_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
+    found, pose = work[7], work[8]
+    detection._pose_into(R, O, pose)
     step = grid[0, 1] - grid[0, 0]
     prune_gap = max_penetration + PRUNE_STEPS * step
     reach = max(max_penetration, 0.0) + abs(O[2] - table[10]) + table[13]
@@ -138,15 +139,30 @@ def detect_tabulated(
             half *= BRACKET_GROWTH
         if not (ok_lo and ok_hi and f_lo * f_hi <= 0.0):
             counters[1] += 1.0
-            return detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
+            return detection.detect_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
         n_before = n_found
-        found, n_found = detection._add(
+        n_found = detection._add(
             wheel, roller, curved, keys, ys, start, y_p - half, y_p + half, f_lo, f_hi, sg, pose,
             prune_gap, max_penetration, found, n_found,
         )  # fmt: skip
-        found[n_before:n_found, COL_PIECE] = piece
+        detection._mark_piece(found, n_before, n_found, piece)
     counters[0] += 1.0
-    return found, n_found
+    return n_found
+
+
+@njit(cache=True, error_model="numpy")
+def detect_tabulated(
+    R: Arr, O: Arr, wheel: Arr, roller: Arr, grid: Arr, pieces: Arr, bounds: Arr,  # noqa: E741, N803
+    max_penetration: float, work: tuple, table: Arr,
+) -> tuple[Arr, int]:  # fmt: skip
+    """:func:`tabulated_count` and its rows: ``(rows, count)``, as
+    :func:`rollerrig.rig_model.contact.kernels.detection.detect_into` returns them; when the pose
+    has more contacts than the scratch keeps, the exact detection's on rows of their own (the same
+    contacts)."""
+    n_found = tabulated_count(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work, table)
+    if n_found <= detection.capacity(work[7]):
+        return work[7], n_found
+    return detect_into(R, O, wheel, roller, grid, pieces, bounds, max_penetration, work)
 
 
 @njit(cache=True, error_model="numpy")
