@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rollerrig.rig_model.config import load_rig_model
+from rollerrig.rig_model.contact.kernels import detection as detection_kernel
 from rollerrig.rig_model.contact.kernels import forces as force_kernel
 from rollerrig.rig_model.exudyn_rig.evaluation_buffers import FIELDS, evaluation_buffers
 from rollerrig.rig_model.exudyn_rig.model import RigModel
@@ -85,3 +86,28 @@ def test_state_views_hold_the_state_exudyn_evaluates(model: RigModel) -> None:
     finally:
         model._evaluate = evaluate
     assert len(seen) >= 3 * 10 * 3 and len(set(seen)) > len(seen) // 2
+
+
+def test_evaluation_with_more_contacts_than_the_detection_scratch_keeps(model: RigModel) -> None:
+    """Detection scratch that keeps no contact row (``detection.with_rows(work, 0)``) makes every
+    pair of the compiled evaluation run again on scratch of its own
+    (``pairs.RIG_DETECTION_CAPACITY``): the same loads and contacts as with the model's scratch."""
+    q, v = _perturbed_state(model)
+    model._evaluate(q, v)
+    expected = model._loads.copy(), model._object[-1].copy(), model._values.copy(), model._count.copy()
+    contact = model.contact
+    kept = contact.kernel_args
+    args = list(kept)
+    args[9] = tuple(detection_kernel.with_rows(work, 0) for work in args[9])
+    try:
+        contact.kernel_args = tuple(args)
+        model._buffers = model._pack_buffers()
+        model._loads[:] = 0.0
+        model._evaluate(q, v)
+        np.testing.assert_array_equal(model._count, expected[3])
+        np.testing.assert_array_equal(model._loads, expected[0])
+        np.testing.assert_array_equal(model._object[-1], expected[1])
+        np.testing.assert_array_equal(model._values, expected[2])
+    finally:
+        contact.kernel_args = kept
+        model._buffers = model._pack_buffers()

@@ -28,7 +28,6 @@ from rollerrig.rig_model.contact.kernels.detection import (
     COL_TANGENT_LAT,
     COL_TANGENT_LONG,
     COL_Y_W,
-    detect_into,
     wheel_frame,
 )
 from rollerrig.rig_model.contact.kernels.forces import N_WRENCH_OUT, WRENCH_OK, wrench_into
@@ -53,12 +52,48 @@ N_RIG_PARAMS = 9  # s, mu, damping, V_min, E*, G, nu, MIN_CURVATURE_RATIO, max_p
 #: ``contact_out`` holds (``count_out`` then holds the numbers found); a wrench status was not
 #: ``WRENCH_OK`` (the caller runs the reference path, which raises its error).
 RIG_OK, RIG_CAPACITY, RIG_WRENCH_FAILED = 0, 1, 2
+#: Status of :func:`pair_loads` alone: a pair has more contacts than the detection's scratch keeps
+#: (``count_out`` holds the numbers found); :func:`rig_pairs` then runs it again on scratch with
+#: more rows (:func:`grown_works`).
+RIG_DETECTION_CAPACITY = 3
 
 _RIG_PAIRS = ((0, 1), (0, -1), (1, 1), (1, -1))  # rig_contact.PAIRS
 
 
 @njit(cache=True, error_model="numpy")
 def rig_pairs(
+    position: Arr, rotation: Arr, velocity: Arr, angular_velocity: Arr, roller_speed: Arr,
+    roller_angle: Arr,
+    wheels: tuple, rollers: tuple, grids: tuple, pieces: tuple, bounds: tuple,
+    band_origin: Arr, params: Arr, hertz_table: Arr, kalker_table: Arr, works: tuple, tables: tuple,
+    geometry: Arr, body_out: Arr, pair_out: Arr, count_out: Arr, contact_out: Arr,
+) -> int:  # fmt: skip
+    """:func:`pair_loads`, run again on scratch with more rows when a pair has more contacts than
+    the detection's scratch keeps (``RIG_DETECTION_CAPACITY``, never returned)."""
+    status = pair_loads(
+        position, rotation, velocity, angular_velocity, roller_speed, roller_angle, wheels, rollers, grids,
+        pieces, bounds, band_origin, params, hertz_table, kalker_table, works, tables, geometry, body_out,
+        pair_out, count_out, contact_out,
+    )  # fmt: skip
+    if status == RIG_DETECTION_CAPACITY:
+        status = pair_loads(
+            position, rotation, velocity, angular_velocity, roller_speed, roller_angle, wheels, rollers,
+            grids, pieces, bounds, band_origin, params, hertz_table, kalker_table,
+            grown_works(works, count_out), tables, geometry, body_out, pair_out, count_out, contact_out,
+        )  # fmt: skip
+    return status
+
+
+@njit(cache=True, error_model="numpy")
+def grown_works(works: tuple, count_out: Arr) -> tuple:
+    """The detection scratch ``works`` (left, right) with contact rows of their own for twice the
+    largest count of ``count_out``."""
+    rows = 2 * int(count_out.max())
+    return detection.with_rows(works[0], rows), detection.with_rows(works[1], rows)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def pair_loads(
     position: Arr, rotation: Arr, velocity: Arr, angular_velocity: Arr, roller_speed: Arr,
     roller_angle: Arr,
     wheels: tuple, rollers: tuple, grids: tuple, pieces: tuple, bounds: tuple,
@@ -88,7 +123,8 @@ def rig_pairs(
     force and the moment about the axle centre, per roller the force on it and its torque about
     +y; ``pair_out`` (4, ``N_PAIR_COLS``); ``count_out`` (4,) int64 contacts per pair;
     ``contact_out`` (4, capacity, ``N_WRENCH_OUT``) the :func:`wrench_into` rows, by ``y_w``.
-    Returns ``RIG_OK``, ``RIG_CAPACITY`` or ``RIG_WRENCH_FAILED``."""
+    Returns ``RIG_OK``, ``RIG_CAPACITY``, ``RIG_WRENCH_FAILED`` or ``RIG_DETECTION_CAPACITY``
+    (:func:`rig_pairs`). Compiled without reference counting: it returns no array."""
     half_spacing, mu, damping, min_speed = params[0], params[1], params[2], params[3]
     e_star, shear, nu, min_ratio, max_pen = params[4], params[5], params[6], params[7], params[8]
     capacity = contact_out.shape[1]
@@ -121,11 +157,9 @@ def rig_pairs(
             tables[s],
         )  # fmt: skip
         rows = works[s][7]
-        if n > detection.capacity(rows):  # more contacts than the scratch keeps: rows of their own
-            rows, n = detect_into(
-                r_wheel, origin, wheels[s], rollers[s], grids[s], pieces[s], bounds[s], max_pen, works[s]
-            )  # fmt: skip
         count_out[k] = n
+        if n > detection.capacity(rows):  # more contacts than the scratch keeps (rig_pairs)
+            return RIG_DETECTION_CAPACITY
         if n > capacity:
             status = RIG_CAPACITY
         if status != RIG_OK:
