@@ -71,6 +71,15 @@ from rollerrig.rig_model.kernel_cache import entry_point
 from rollerrig.rig_model.sensors import RigMeasurements, RigTruth, Sensors
 
 
+def state_views(mbs: exu.MainSystem) -> tuple[np.ndarray, np.ndarray]:
+    """Views of Exudyn's current ODE2 coordinates and velocities of ``mbs`` (``copy=False``: two
+    copies per evaluation cost 1.75 us of each, 14 us per simulated ms, engine_floor.py). Exudyn
+    keeps these vectors where they are as long as the system is not assembled again (the model
+    assembles it once); the model takes them again before every solve all the same."""
+    sd, current = mbs.systemData, exu.ConfigurationType.Current
+    return sd.GetODE2Coordinates(current, copy=False), sd.GetODE2Coordinates_t(current, copy=False)
+
+
 class RigSimulationError(RuntimeError):
     """The simulation stopped: ``time`` [s] reached and ``cause``; the state so far is kept."""
 
@@ -142,7 +151,7 @@ class RigModel(RigViews):
             [*self._ws_ref.ravel(), p.roller_inertia, p.gravity, p.roller_weight[2], *unbalance]
         )
         self._buffers = self._pack_buffers()
-        self._bind_state_views()
+        self._state_views = state_views(self.mbs)
         self._outputs_of: int | None = None  # the step count of the state an outside evaluation holds
         self._reuse_contact = False
         self._last_state: tuple[np.ndarray, np.ndarray] | None = None
@@ -210,7 +219,7 @@ class RigModel(RigViews):
             return
         self._pre_step_hook = pre_step
         self._stop = False
-        self._bind_state_views()
+        self._state_views = state_views(self.mbs)
         ti = self._settings.timeIntegration
         ti.startTime = self.time
         ti.endTime = t_end
@@ -251,9 +260,7 @@ class RigModel(RigViews):
         if status == pairs_kernel.RIG_CAPACITY:  # more contacts in a pair than the rows hold: grow
             self._values = np.zeros((len(PAIRS), 2 * int(self._count.max()), force_kernel.N_WRENCH_OUT))
             self._buffers = self._pack_buffers()
-            status = self._kernel(q, v, compute_contact, self._buffers)
-            if status == pairs_kernel.RIG_CAPACITY:
-                raise RuntimeError("rig evaluation: the grown contact rows were not taken")
+            status = self._kernel(q, v, compute_contact, self._buffers)  # rows for all of them now
         if compute_contact:
             self.contact.calls += 1
             self.contact.seconds += time.perf_counter() - start
@@ -268,40 +275,17 @@ class RigModel(RigViews):
             self._object[-1][:] = 0.0  # the force object's generalized forces
 
     def _pack_buffers(self) -> EvaluationBuffers | SimpleNamespace:
-        """Every array of the evaluation but the state, as the one object the kernel takes
-        (:mod:`.evaluation_buffers`: the same arrays, not copies)."""
+        """The evaluation's arrays but the state, as one object (:mod:`.evaluation_buffers`)."""
         return evaluation_buffers(
-            index=self._index,
-            rig=self._rig,
-            torques=self._torques,
-            contact=self.contact.kernel_args,
-            state=self._state,
-            rotation=self._rotation,
-            body=self._body,
-            pairs=self._pairs,
-            count=self._count,
-            values=self._values,
-            loads=self._loads,
-            support=self._support,
-            health=self._health,
+            index=self._index, rig=self._rig, torques=self._torques, contact=self.contact.kernel_args,
+            state=self._state, rotation=self._rotation, body=self._body, pairs=self._pairs, count=self._count,
+            values=self._values, loads=self._loads, support=self._support, health=self._health,
             force_object=self._object,
-        )
+        )  # fmt: skip
 
     def _current(self) -> tuple[np.ndarray, np.ndarray]:
-        """The current ODE2 coordinates and velocities: views of Exudyn's own vectors, which the
-        solver overwrites at every stage (copy what is to be kept)."""
+        """The current ODE2 coordinates and velocities (:func:`state_views`: copy what is kept)."""
         return self._state_views
-
-    def _bind_state_views(self) -> None:
-        """Views of Exudyn's current ODE2 coordinates and velocities (``copy=False``: two copies
-        per evaluation cost 1.75 us of each, 14 us per simulated ms, engine_floor.py). Exudyn keeps
-        these vectors where they are as long as the system is not assembled again (the model
-        assembles it once); taken again before every solve all the same."""
-        sd, current = self.mbs.systemData, exu.ConfigurationType.Current
-        self._state_views = (
-            sd.GetODE2Coordinates(current, copy=False),
-            sd.GetODE2Coordinates_t(current, copy=False),
-        )
 
     def _evaluate_current(self) -> None:
         """The outputs of the current state outside the solver's load evaluations (sensors,

@@ -1,11 +1,12 @@
 """The four wheel-roller pairs of the rig in one compiled (numba) call; the checked public face is
 :class:`rollerrig.rig_model.contact.rig_pairs.RigContact`.
 
-:func:`rig_pairs`: from the body states, per pair the wheel frame (:func:`wheel_frame`), the
-detection (:func:`rollerrig.rig_model.contact.kernels.detection.detect`, or its tabulated form
-:func:`rollerrig.rig_model.contact.kernels.tabulated.detect_tabulated`), the sort by ``y_w`` and the
-wrench (:func:`rollerrig.rig_model.contact.kernels.forces.wrench_into`) of each contact, summed per pair,
-per wheelset and per roller into preallocated arrays.
+:func:`rig_pairs` (:func:`pair_loads`, compiled without reference counting): from the body
+states, per pair the wheel frame (:func:`wheel_frame`), the detection
+(:func:`rollerrig.rig_model.contact.kernels.detection.detect_count`, or its tabulated form
+:func:`rollerrig.rig_model.contact.kernels.tabulated.tabulated_count`; the rows in the detection's
+scratch), the sort by ``y_w`` and the wrench (:func:`rollerrig.rig_model.contact.kernels.forces.wrench_into`)
+of each contact, summed per pair, per wheelset and per roller into preallocated arrays.
 """
 
 from __future__ import annotations
