@@ -118,25 +118,13 @@ def rig_evaluate(q: np.ndarray, v: np.ndarray, compute_contact: bool, buffers: E
         state[i, STATE_ROLLER_SPEED] = v[index[2 + i]]
     status = pairs_kernel.RIG_OK
     if compute_contact:
-        position, velocity = (
-            state[:, STATE_POSITION : STATE_POSITION + 3],
-            state[:, STATE_VELOCITY : STATE_VELOCITY + 3],
-        )
-        omega, speed, angle = (
-            state[:, STATE_OMEGA : STATE_OMEGA + 3],
-            state[:, STATE_ROLLER_SPEED],
-            state[:, STATE_ROLLER_ANGLE],
-        )
-        status = pairs_kernel.pair_loads(
-            position, rotation, velocity, omega, speed, angle, wheels, rollers, grids, pieces, bounds, band,
-            params, hertz, kalker, works, tables, geometry, body, pair_out, count_out, contact_out,
+        status = pairs_kernel.rig_pairs(
+            state[:, STATE_POSITION : STATE_POSITION + 3], rotation,
+            state[:, STATE_VELOCITY : STATE_VELOCITY + 3], state[:, STATE_OMEGA : STATE_OMEGA + 3],
+            state[:, STATE_ROLLER_SPEED], state[:, STATE_ROLLER_ANGLE], wheels, rollers, grids,
+            pieces, bounds, band, params, hertz, kalker, works, tables, geometry, body, pair_out, count_out,
+            contact_out,
         )  # fmt: skip
-        if status == pairs_kernel.RIG_DETECTION_CAPACITY:  # as rig_pairs (called directly: uncounted)
-            status = pairs_kernel.pair_loads(
-                position, rotation, velocity, omega, speed, angle, wheels, rollers, grids, pieces, bounds,
-                band, params, hertz, kalker, pairs_kernel.grown_works(works, count_out), tables, geometry,
-                body, pair_out, count_out, contact_out,
-            )  # fmt: skip
     inertia, gravity, weight_z = rig[RIG_INERTIA], rig[RIG_GRAVITY], rig[RIG_WEIGHT]
     for j in range(3):
         loads[LOAD_BOGIE + j] = 0.0

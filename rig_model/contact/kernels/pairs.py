@@ -55,13 +55,13 @@ N_RIG_PARAMS = 9  # s, mu, damping, V_min, E*, G, nu, MIN_CURVATURE_RATIO, max_p
 RIG_OK, RIG_CAPACITY, RIG_WRENCH_FAILED = 0, 1, 2
 #: Status of :func:`pair_loads` alone: a pair has more contacts than the detection's scratch keeps
 #: (``count_out`` holds the numbers found); :func:`rig_pairs` then runs it again on scratch with
-#: more rows (:func:`grown_works`).
+#: more rows.
 RIG_DETECTION_CAPACITY = 3
 
 _RIG_PAIRS = ((0, 1), (0, -1), (1, 1), (1, -1))  # rig_contact.PAIRS
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rig_pairs(
     position: Arr, rotation: Arr, velocity: Arr, angular_velocity: Arr, roller_speed: Arr,
     roller_angle: Arr,
@@ -69,28 +69,41 @@ def rig_pairs(
     band_origin: Arr, params: Arr, hertz_table: Arr, kalker_table: Arr, works: tuple, tables: tuple,
     geometry: Arr, body_out: Arr, pair_out: Arr, count_out: Arr, contact_out: Arr,
 ) -> int:  # fmt: skip
-    """:func:`pair_loads`, run again on scratch with more rows when a pair has more contacts than
-    the detection's scratch keeps (``RIG_DETECTION_CAPACITY``, never returned)."""
+    """:func:`pair_loads`, run again on scratch with more rows (:func:`_pair_loads_grown`) when a
+    pair has more contacts than the detection's scratch keeps (``RIG_DETECTION_CAPACITY``, never
+    returned). Compiled without reference counting, so that the rig's evaluation calls it without
+    counting its 50-odd arrays; the retry, which allocates, counts."""
     status = pair_loads(
         position, rotation, velocity, angular_velocity, roller_speed, roller_angle, wheels, rollers, grids,
         pieces, bounds, band_origin, params, hertz_table, kalker_table, works, tables, geometry, body_out,
         pair_out, count_out, contact_out,
     )  # fmt: skip
     if status == RIG_DETECTION_CAPACITY:
-        status = pair_loads(
+        status = _pair_loads_grown(
             position, rotation, velocity, angular_velocity, roller_speed, roller_angle, wheels, rollers,
-            grids, pieces, bounds, band_origin, params, hertz_table, kalker_table,
-            grown_works(works, count_out), tables, geometry, body_out, pair_out, count_out, contact_out,
+            grids, pieces, bounds, band_origin, params, hertz_table, kalker_table, works, tables, geometry,
+            body_out, pair_out, count_out, contact_out,
         )  # fmt: skip
     return status
 
 
-@njit(cache=True, error_model="numpy")
-def grown_works(works: tuple, count_out: Arr) -> tuple:
-    """The detection scratch ``works`` (left, right) with contact rows of their own for twice the
-    largest count of ``count_out``."""
+@njit(cache=True, error_model="numpy", _nrt=True)  # explicit: a callee inherits an unset _nrt
+def _pair_loads_grown(
+    position: Arr, rotation: Arr, velocity: Arr, angular_velocity: Arr, roller_speed: Arr,
+    roller_angle: Arr,
+    wheels: tuple, rollers: tuple, grids: tuple, pieces: tuple, bounds: tuple,
+    band_origin: Arr, params: Arr, hertz_table: Arr, kalker_table: Arr, works: tuple, tables: tuple,
+    geometry: Arr, body_out: Arr, pair_out: Arr, count_out: Arr, contact_out: Arr,
+) -> int:  # fmt: skip
+    """:func:`pair_loads` on the detection scratch ``works`` (left, right) with contact rows of
+    their own for twice the largest count of ``count_out``."""
     rows = 2 * int(count_out.max())
-    return detection.with_rows(works[0], rows), detection.with_rows(works[1], rows)
+    grown = (detection.with_rows(works[0], rows), detection.with_rows(works[1], rows))
+    return pair_loads(
+        position, rotation, velocity, angular_velocity, roller_speed, roller_angle, wheels, rollers, grids,
+        pieces, bounds, band_origin, params, hertz_table, kalker_table, grown, tables, geometry, body_out,
+        pair_out, count_out, contact_out,
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
